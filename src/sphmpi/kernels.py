@@ -238,19 +238,21 @@ def spiky_d2f(q):
     return 0.25 * 6.0 * np.maximum(1.0 - 0.5 * q, 0.0)
 
 
+# Factored forms of -s^3/2 + s^2 + 1/(2s) - 1 and its derivatives: exact near
+# the edge, where the expanded polynomial loses every digit to cancellation.
 def viscosity_f(q):
     s = 0.5 * q
-    return (s < 1.0) * (s * s * (1.0 - 0.5 * s) + 0.5 / s - 1.0)
+    return np.maximum(1.0 - s, 0.0) ** 3 * (1.0 + s) / (2.0 * s)
 
 
 def viscosity_df(q):
     s = 0.5 * q
-    return 0.5 * (s < 1.0) * (s * (2.0 - 1.5 * s) - 0.5 / (s * s))
+    return 0.5 * (-np.maximum(1.0 - s, 0.0) ** 2 * (1.0 + s * (2.0 + 3.0 * s)) / (2.0 * s * s))
 
 
 def viscosity_d2f(q):
     s = 0.5 * q
-    return 0.25 * (s < 1.0) * (2.0 - 3.0 * s + 1.0 / (s * s * s))
+    return 0.25 * np.maximum(1.0 - s, 0.0) * (1.0 + s * (1.0 + s * (1.0 + 3.0 * s))) / (s * s * s)
 
 
 def _sphere_area(dim):
