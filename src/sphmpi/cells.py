@@ -29,11 +29,14 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-__all__ = ["Grid", "CellList", "make_grid", "build_cells", "neighbour_pairs"]
+__all__ = ["Grid", "CellList", "make_grid", "build_cells", "neighbour_pairs", "count_pairs"]
 
 
 class Grid(NamedTuple):
-    """Geometry of a cell grid; all arrays have length 3 (unused axes: one cell).
+    """Geometry of a cell grid: tuples of length 3 (unused axes: one cell).
+
+    Tuples, not arrays: compiled code reads them as plain values, with none of
+    the reference counting that arrays inside a tuple cost on every access.
 
     origin : global anchor of cell index 0 (the domain's lower corner).
     edge : cell edge per axis.
@@ -44,13 +47,13 @@ class Grid(NamedTuple):
     periodic : 1 on periodic axes, else 0.
     """
 
-    origin: np.ndarray
-    edge: np.ndarray
-    length: np.ndarray
-    offset: np.ndarray
-    ncell: np.ndarray
-    reach: np.ndarray
-    periodic: np.ndarray
+    origin: tuple
+    edge: tuple
+    length: tuple
+    offset: tuple
+    ncell: tuple
+    reach: tuple
+    periodic: tuple
 
 
 @dataclass(frozen=True)
@@ -160,30 +163,36 @@ def make_grid(x, radius, lower=None, upper=None, periodic=(), reach=2):
         raise ValueError(
             f"the cell grid would need {total} cells for {x.shape[0]} particles; "
             "the particles are spread over a region far larger than the search radius")
-    return Grid(origin, edge, length, offset, ncell, reach_axes, flags)
+    return Grid(tuple(map(float, origin)), tuple(map(float, edge)), tuple(map(float, length)),
+                tuple(map(int, offset)), tuple(map(int, ncell)), tuple(map(int, reach_axes)),
+                tuple(map(int, flags)))
 
 
 @nb.njit(cache=True, inline="always")
-def cell_coords(grid, xi):
-    """Local integer cell coordinates of the point ``xi`` (may lie outside the grid)."""
-    c0 = c1 = c2 = 0
-    for axis in range(xi.shape[0]):
-        g = math.floor((xi[axis] - grid.origin[axis]) / grid.edge[axis]) - grid.offset[axis]
-        # Far-away query points: keep the integer conversion in range.
-        g = min(max(g, -1.0 - grid.reach[axis]), grid.ncell[axis] + grid.reach[axis] * 1.0)
-        if axis == 0:
-            c0 = int(g)
-        elif axis == 1:
-            c1 = int(g)
-        else:
-            c2 = int(g)
-    if grid.periodic[0]:
-        c0 = min(max(c0, 0), grid.ncell[0] - 1)
-    if grid.periodic[1]:
-        c1 = min(max(c1, 0), grid.ncell[1] - 1)
-    if grid.periodic[2]:
-        c2 = min(max(c2, 0), grid.ncell[2] - 1)
-    return c0, c1, c2
+def _axis_coord(grid, axis, value):
+    g = math.floor((value - grid.origin[axis]) / grid.edge[axis]) - grid.offset[axis]
+    # Far-away query points: keep the integer conversion in range.
+    c = int(min(max(g, -1.0 - grid.reach[axis]), grid.ncell[axis] + grid.reach[axis] * 1.0))
+    if grid.periodic[axis]:  # rounding at the period's upper end
+        c = min(max(c, 0), grid.ncell[axis] - 1)
+    return c
+
+
+@nb.njit(cache=True, inline="always")
+def cell_coords(grid, x0, x1, x2):
+    """Local integer cell coordinates of the point (x0, x1, x2); unused axes take 0.0.
+
+    The point may lie outside the grid (a query point): its block is then
+    clipped by :func:`row_range`.
+    """
+    return _axis_coord(grid, 0, x0), _axis_coord(grid, 1, x1), _axis_coord(grid, 2, x2)
+
+
+@nb.njit(cache=True, inline="always")
+def point_coords(grid, x, k):
+    """:func:`cell_coords` of row k of the (n, dim) array x."""
+    dim = x.shape[1]
+    return cell_coords(grid, x[k, 0], x[k, 1] if dim > 1 else 0.0, x[k, 2] if dim > 2 else 0.0)
 
 
 @nb.njit(cache=True, inline="always")
@@ -251,7 +260,7 @@ def _sort_into_cells(x, ids, grid):
     cell = np.empty(n, dtype=np.int64)
     counts = np.zeros(ncells + 1, dtype=np.int64)
     for k in range(n):
-        c0, c1, c2 = cell_coords(grid, x[k])
+        c0, c1, c2 = point_coords(grid, x, k)
         c = c0 + grid.ncell[0] * (c1 + grid.ncell[1] * c2)
         cell[k] = c
         counts[c + 1] += 1
@@ -285,7 +294,7 @@ def _pairs(xt, xs, grid, cell_start, radius, count_only, out):
     dim = xt.shape[1]
     total = 0
     for i in range(xt.shape[0]):
-        c0, c1, c2 = cell_coords(grid, xt[i])
+        c0, c1, c2 = point_coords(grid, xt, i)
         for row in range(row_count(grid)):
             start, end, s0, s1, s2 = row_range(grid, cell_start, c0, c1, c2, row)
             for j in range(start, end):
@@ -300,6 +309,13 @@ def _pairs(xt, xs, grid, cell_start, radius, count_only, out):
                         out[total, 1] = j
                     total += 1
     return total
+
+
+def count_pairs(cells, x, radius):
+    """Number of (i, j) pairs closer than ``radius``, self pairs included."""
+    xs = cells.sort(np.asarray(x, dtype=np.float64))
+    return int(_pairs(xs, xs, cells.grid, cells.cell_start, radius, True,
+                      np.empty((0, 2), dtype=np.int64)))
 
 
 def neighbour_pairs(cells, x, radius, targets=None):

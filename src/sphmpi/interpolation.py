@@ -26,6 +26,8 @@ generated module per kernel and dimension, cached on disk.
 """
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from . import kernels
@@ -40,66 +42,58 @@ GRADIENT_FORMS = ("standard", "difference", "corrected")
 LAPLACIAN_FORMS = ("standard", "morris")
 
 # Each sweep: (targets xt, target values at, particles xs, volumes vs, values
-# as_, output(s), eta^2).  Bodies accumulate into out[i] only.
+# as_, output(s), eta^2).  Accumulators are locals, one per component, so the
+# pair loop keeps them in registers; out[i] is written once per target.
 _ARGS = "at, vs, as_, out, aux, eta2"
 
 
-def _gradient_lines(dim, value):
-    return "\n".join(
-        f"    out[i, c, {a}] += ({value}) * g * dx{a}" for a in range(dim))
+def _lines(template, **ranges):
+    """One line per combination of the index ranges, e.g. ``acc{c} += ...``."""
+    keys = list(ranges)
+    combos = itertools.product(*(range(n) for n in ranges.values()))
+    return "\n".join(template.format(**dict(zip(keys, combo))) for combo in combos)
 
 
-def _sweep_sources(dim):
-    nc = "nc = as_.shape[1]"
-    zero_out = "out[i] = 0.0"
-    grad_factor = "g = dw_scale * df(q) * (1.0 / r if r > 0.0 else 0.0) * vs[j]"
-    corrected_matrix = "\n".join(
-        f"aux[i, {a}, {b}] -= g * dx{a} * dx{b}" for a in range(dim) for b in range(dim))
-    return {
-        "field_standard": gather("field_standard", dim, _ARGS, setup=nc, init=zero_out, body="""
-            wv = w_scale * f(q) * vs[j]
-            for c in range(nc):
-                out[i, c] += wv * as_[j, c]
-            """),
-        "field_shepard": gather("field_shepard", dim, _ARGS, setup=nc, init=zero_out + "\nnorm = 0.0",
-                                body="""
-            wv = w_scale * f(q) * vs[j]
-            norm += wv
-            for c in range(nc):
-                out[i, c] += wv * as_[j, c]
-            """, final="""
-            for c in range(nc):
-                out[i, c] /= norm
-            """),
-        "gradient_standard": gather("gradient_standard", dim, _ARGS, setup=nc, init=zero_out,
-                                    body=grad_factor + "\nfor c in range(nc):\n"
-                                    + _gradient_lines(dim, "as_[j, c]")),
-        "gradient_difference": gather("gradient_difference", dim, _ARGS, setup=nc, init=zero_out,
-                                      body=grad_factor + "\nfor c in range(nc):\n"
-                                      + _gradient_lines(dim, "as_[j, c] - at[i, c]")),
-        "gradient_corrected": gather("gradient_corrected", dim, _ARGS, setup=nc,
-                                     init=zero_out + "\naux[i] = 0.0",
-                                     body=grad_factor + "\n" + corrected_matrix
-                                     + "\nfor c in range(nc):\n"
-                                     + _gradient_lines(dim, "as_[j, c] - at[i, c]")),
-        "laplacian_standard": gather("laplacian_standard", dim, _ARGS, setup=nc, init=zero_out, body="""
-            dfq = df(q) / q if q > 0.0 else d2f(q)
-            lv = d2w_scale * (d2f(q) + (DIM - 1) * dfq) * vs[j]
-            for c in range(nc):
-                out[i, c] += lv * as_[j, c]
-            """),
-        "laplacian_morris": gather("laplacian_morris", dim, _ARGS, setup=nc, init=zero_out, body="""
-            fv = 2.0 * vs[j] * dw_scale * df(q) * r / (r2 + eta2)
-            for c in range(nc):
-                out[i, c] += fv * (at[i, c] - as_[j, c])
-            """),
+def _sweep_sources(dim, nc):
+    """Source of every interpolation sweep for ``nc`` field components in ``dim``-D."""
+    field_init = _lines("acc{c} = 0.0", c=nc)
+    field_store = _lines("out[i, {c}] = acc{c}", c=nc)
+    grad_init = _lines("acc{c}_{a} = 0.0", c=nc, a=dim)
+    grad_store = _lines("out[i, {c}, {a}] = acc{c}_{a}", c=nc, a=dim)
+    grad_factor = "g = dw_scale * df(q) * (1.0 / r if r > 0.0 else 0.0) * vs[j]\n"
+    matrix_init = _lines("m{a}{b} = 0.0", a=dim, b=dim)
+    matrix_add = _lines("m{a}{b} -= g * dx{a} * dx{b}", a=dim, b=dim)
+    matrix_store = _lines("aux[i, {a}, {b}] = m{a}{b}", a=dim, b=dim)
+    difference = _lines("acc{c}_{a} += (as_[j, {c}] - at[i, {c}]) * g * dx{a}", c=nc, a=dim)
+    weight = "wv = w_scale * f(q) * vs[j]\n"
+    sources = {
+        "field_standard": dict(init=field_init, final=field_store,
+                               body=weight + _lines("acc{c} += wv * as_[j, {c}]", c=nc)),
+        "field_shepard": dict(init=field_init + "\nnorm = 0.0",
+                              body=weight + "norm += wv\n" + _lines("acc{c} += wv * as_[j, {c}]", c=nc),
+                              final=_lines("out[i, {c}] = acc{c} / norm", c=nc)),
+        "gradient_standard": dict(init=grad_init, final=grad_store,
+                                  body=grad_factor + _lines("acc{c}_{a} += as_[j, {c}] * g * dx{a}",
+                                                            c=nc, a=dim)),
+        "gradient_difference": dict(init=grad_init, final=grad_store, body=grad_factor + difference),
+        "gradient_corrected": dict(init=grad_init + "\n" + matrix_init,
+                                   final=grad_store + "\n" + matrix_store,
+                                   body=grad_factor + matrix_add + "\n" + difference),
+        "laplacian_standard": dict(init=field_init, final=field_store, body=(
+            "dfq = df(q) / q if q > 0.0 else d2f(q)\n"
+            "lv = d2w_scale * (d2f(q) + (DIM - 1) * dfq) * vs[j]\n"
+            + _lines("acc{c} += lv * as_[j, {c}]", c=nc))),
+        "laplacian_morris": dict(init=field_init, final=field_store, body=(
+            "fv = 2.0 * vs[j] * dw_scale * df(q) * r / (r2 + eta2)\n"
+            + _lines("acc{c} += fv * (at[i, {c}] - as_[j, {c}])", c=nc))),
     }
+    return [gather(name, dim, _ARGS, **parts) for name, parts in sources.items()]
 
 
-def sweeps(kernel):
-    """The generated module of interpolation sweeps for ``kernel`` (a :class:`Kernel`)."""
-    source = module_header(kernel) + "".join(_sweep_sources(kernel.dim).values())
-    return load_module(f"interp_{kernel.name}_{kernel.dim}d", source, DEPENDS)
+def sweeps(kernel, ncomp=1):
+    """Generated interpolation sweeps for ``kernel`` and fields of ``ncomp`` components."""
+    source = module_header(kernel) + "".join(_sweep_sources(kernel.dim, ncomp))
+    return load_module(f"interp_{kernel.name}_{kernel.dim}d_{ncomp}c", source, DEPENDS)
 
 
 def _positive_finite(name, a):
@@ -147,7 +141,6 @@ class Cloud:
         self.cells = build_cells(x, grid, ids)
         self._xs = self.cells.sort(x)
         self._vs = self.cells.sort(m / rho)
-        self._module = sweeps(self.kernel)
 
     # ------------------------------------------------------------------ helpers
     def _values(self, a):
@@ -177,7 +170,8 @@ class Cloud:
     def _run(self, name, xt, at_values, as_, out, aux=None, eta2=0.0):
         if aux is None:
             aux = np.empty((0, 0, 0))
-        getattr(self._module, name)(xt, self._xs, self.cells.grid, self.cells.cell_start,
+        module = sweeps(self.kernel, as_.shape[1])
+        getattr(module, name)(xt, self._xs, self.cells.grid, self.cells.cell_start,
                                     self.h, at_values, self._vs, as_, out, aux, eta2)
 
     def _finish(self, out, at, scalar, what):

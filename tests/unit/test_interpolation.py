@@ -101,7 +101,9 @@ def test_vector_field_is_componentwise():
                        ("laplacian", {"form": "morris"})]:
         got = getattr(c, method)(vec, **kw)
         for comp in range(3):
-            assert np.array_equal(got[:, comp], getattr(c, method)(vec[:, comp], **kw))
+            single = getattr(c, method)(vec[:, comp], **kw)
+            # Separately compiled code may contract differently: equal to rounding.
+            assert np.allclose(got[:, comp], single, rtol=1e-13, atol=1e-13 * np.abs(single).max())
 
 
 # ---------------------------------------------------------------- exactness
@@ -214,7 +216,8 @@ def test_compiled_sweeps_are_cached_between_processes(tmp_path):
         x = np.random.default_rng(0).uniform(0, 1, (200, 2))
         c = Cloud(x, 1e-3, 1.0, 0.05, "wendland_c6")
         c.field(np.ones(200))
-        stats = c._module.field_standard.stats
+        from sphmpi.interpolation import sweeps
+        stats = sweeps(c.kernel).field_standard.stats
         print(sum(stats.cache_hits.values()), sum(stats.cache_misses.values()))
         """)
     env = dict(os.environ, SPHMPI_CACHE_DIR=str(tmp_path))

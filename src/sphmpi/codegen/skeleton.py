@@ -57,9 +57,10 @@ def gather(name: str, dim: int, args: str, body: str, init: str = "", final: str
     ``setup`` runs once, ``init`` and ``final`` once per target around the
     pair loop, ``body`` once per pair inside the support.
     """
-    displacement = "\n".join(
-        f"dx{a} = xt[i, {a}] - (xs[j, {a}] + s{a})" for a in range(dim))
+    target = "\n".join(f"xi{a} = xt[i, {a}]" for a in range(dim))
+    displacement = "\n".join(f"dx{a} = xi{a} - (xs[j, {a}] + s{a})" for a in range(dim))
     distance = " + ".join(f"dx{a} * dx{a}" for a in range(dim))
+    coords = ", ".join([f"xi{a}" for a in range(dim)] + ["0.0"] * (3 - dim))
 
     def block(text, indent):
         return textwrap.indent(textwrap.dedent(text).strip("\n"), " " * indent) or " " * indent + "pass"
@@ -75,8 +76,9 @@ def {name}(xt, xs, grid, cell_start, h, {args}):
     nrows = row_count(grid)
 {block(setup, 4)}
     for i in range(xt.shape[0]):
+{block(target, 8)}
 {block(init, 8)}
-        c0, c1, c2 = cell_coords(grid, xt[i])
+        c0, c1, c2 = cell_coords(grid, {coords})
         for row in range(nrows):
             start, end, s0, s1, s2 = row_range(grid, cell_start, c0, c1, c2, row)
             for j in range(start, end):
