@@ -72,8 +72,8 @@ def timed(fn, repeat):
 def applicable(kernel, quantity, form, kind):
     if kind == "continuous":
         return quantity == "field" and form == "standard"
-    if not kernel.finite_at_origin:
-        return quantity == "laplacian" and form == "morris"
+    if not kernel.finite_at_origin and quantity == "field":
+        return False
     return not (quantity == "laplacian" and form == "standard" and not kernel.smooth_at_origin)
 
 

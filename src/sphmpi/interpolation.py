@@ -60,7 +60,9 @@ def _sweep_sources(dim, nc):
     field_store = _lines("out[i, {c}] = acc{c}", c=nc)
     grad_init = _lines("acc{c}_{a} = 0.0", c=nc, a=dim)
     grad_store = _lines("out[i, {c}, {a}] = acc{c}_{a}", c=nc, a=dim)
-    grad_factor = "g = dw_scale * df(q) * (1.0 / r if r > 0.0 else 0.0) * vs[j]\n"
+    # A pair at r = 0 (the self pair) contributes nothing to the gradient or the
+    # Morris Laplacian; guarding it keeps kernels with f'(0) = -inf finite.
+    grad_factor = "g = dw_scale * df(q) / r * vs[j] if r > 0.0 else 0.0\n"
     matrix_init = _lines("m{a}{b} = 0.0", a=dim, b=dim)
     matrix_add = _lines("m{a}{b} -= g * dx{a} * dx{b}", a=dim, b=dim)
     matrix_store = _lines("aux[i, {a}, {b}] = m{a}{b}", a=dim, b=dim)
@@ -84,7 +86,7 @@ def _sweep_sources(dim, nc):
             "lv = d2w_scale * (d2f(q) + (DIM - 1) * dfq) * vs[j]\n"
             + _lines("acc{c} += lv * as_[j, {c}]", c=nc))),
         "laplacian_morris": dict(init=field_init, final=field_store, body=(
-            "fv = 2.0 * vs[j] * dw_scale * df(q) * r / (r2 + eta2)\n"
+            "fv = 2.0 * vs[j] * dw_scale * df(q) * r / (r2 + eta2) if r > 0.0 else 0.0\n"
             + _lines("acc{c} += fv * (at[i, {c}] - as_[j, {c}])", c=nc))),
     }
     return [gather(name, dim, _ARGS, **parts) for name, parts in sources.items()]

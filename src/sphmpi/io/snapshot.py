@@ -1,0 +1,344 @@
+"""Serial HDF5 snapshots of particle sets.
+
+Layout of one snapshot file (``SCHEMA_VERSION`` 1)::
+
+    /meta                       group; its attributes hold the run's metadata
+    /particles/<set>/<field>    one dataset per field, first axis = particles
+
+Every set has at least the fields ``id`` (global particle id) and ``x``
+(positions, shape ``(n, dim)``); all fields of a set share their first
+dimension. The parallel writers of :mod:`sphmpi.parallel` must produce this
+same layout, so readers never care how a file was written.
+
+Attributes of ``/meta``:
+
+- the caller's ``meta`` entries. Strings, booleans, numbers, numpy scalars and
+  numeric numpy arrays are stored as native HDF5 attributes. Dicts, lists,
+  tuples and ``None`` (e.g. the resolved scene) are stored as a JSON string;
+  their names are listed in the JSON attribute ``json_keys`` so the reader
+  decodes exactly those and leaves ordinary strings alone. Tuples come back
+  as lists; NaN and infinities inside JSON use Python's ``NaN``/``Infinity``
+  spelling, which :mod:`json` reads back.
+- ``schema_version`` (int) and ``sphmpi_version`` (str), set by the writer.
+
+``schema_version``, ``sphmpi_version`` and ``json_keys`` are therefore
+reserved and may not appear in ``meta``.
+
+Files are written under a temporary name in the target directory
+(``.<name>.tmp-<pid>``) and renamed when complete, because a writer killed
+inside h5py leaves a file HDF5 cannot open: a crash keeps the previous
+snapshot of the same name intact and never exposes a partial one.
+"""
+from __future__ import annotations
+
+import json
+import os
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from sphmpi import __version__
+
+SCHEMA_VERSION = 1
+"""Version of the file layout written by this module; readers accept up to it."""
+
+REQUIRED_FIELDS = ("id", "x")
+_RESERVED_META = ("schema_version", "sphmpi_version", "json_keys")
+_COMPRESSIONS = ("gzip", None)
+_CHUNK_BYTES = 1 << 20  # about 1 MiB per chunk: large enough for gzip, small for partial reads
+_SNAPSHOT_RE = re.compile(r"snapshot_(\d{6,})\.h5")
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """Contents of one snapshot file.
+
+    Attributes
+    ----------
+    meta : dict
+        ``/meta`` attributes, JSON entries decoded, numpy scalars as Python
+        scalars; includes ``schema_version`` and ``sphmpi_version``.
+    sets : dict[str, dict[str, numpy.ndarray]]
+        Set name -> field name -> array, in the order they were written.
+    """
+
+    meta: dict
+    sets: dict
+
+
+def snapshot_name(index):
+    """File name of snapshot number ``index``, e.g. ``"snapshot_000042.h5"``.
+
+    Raises
+    ------
+    ValueError
+        If ``index`` is not a non-negative integer.
+    """
+    if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or index < 0:
+        raise ValueError(f"snapshot index must be a non-negative integer, got {index!r}")
+    return f"snapshot_{int(index):06d}.h5"
+
+
+def list_snapshots(directory):
+    """Snapshot files in ``directory`` sorted by index (temporary files excluded).
+
+    Returns
+    -------
+    list[pathlib.Path]
+
+    Raises
+    ------
+    ValueError
+        If ``directory`` is not an existing directory.
+    """
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise ValueError(f"snapshot directory {directory} does not exist")
+    found = []
+    for entry in directory.iterdir():
+        match = _SNAPSHOT_RE.fullmatch(entry.name)
+        if match and entry.is_file():
+            found.append((int(match.group(1)), entry))
+    return [entry for _, entry in sorted(found)]
+
+
+def write_snapshot(path, sets, *, meta, compression=None):
+    """Write particle sets and metadata to the HDF5 file ``path``, atomically.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Final file name; its directory must exist. An existing file is replaced
+        only once the new one is complete.
+    sets : Mapping[str, Mapping[str, array_like]]
+        Set name -> field name -> numeric array whose first axis is particles.
+        Every set needs ``id`` and ``x``.
+    meta : Mapping[str, object]
+        Metadata stored as ``/meta`` attributes (see the module docstring).
+    compression : {"gzip", None}, optional
+        Dataset compression filter (gzip uses the byte shuffle as well).
+
+    Raises
+    ------
+    ValueError
+        On a missing required field, fields of different lengths, a non-numeric
+        field, an unsupported meta value, a reserved meta key or an unknown
+        ``compression``. Nothing is written then.
+    FileNotFoundError
+        If the directory of ``path`` does not exist.
+    """
+    if compression not in _COMPRESSIONS:
+        raise ValueError(f"compression must be one of {_COMPRESSIONS}, got {compression!r}")
+    arrays = _checked_sets(sets)
+    attributes, json_keys = _encoded_meta(meta)
+
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise FileNotFoundError(f"directory of snapshot {path} does not exist")
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        with h5py.File(tmp, "w", track_order=True) as f:
+            group = f.create_group("meta", track_order=True)
+            for key, value in attributes.items():
+                group.attrs[key] = value
+            group.attrs["json_keys"] = json.dumps(json_keys)
+            group.attrs["schema_version"] = SCHEMA_VERSION
+            group.attrs["sphmpi_version"] = __version__
+            particles = f.create_group("particles", track_order=True)
+            for set_name, fields in arrays.items():
+                set_group = particles.create_group(set_name, track_order=True)
+                for field, data in fields.items():
+                    set_group.create_dataset(field, data=data, **_filter_options(data, compression))
+        # Flush to the disk before the rename so that a power loss cannot leave
+        # the final name pointing at a file whose data never arrived.
+        with open(tmp, "rb") as handle:
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    _fsync_directory(path.parent)
+
+
+def read_snapshot(path, *, sort_by_id=False):
+    """Read a snapshot written by :func:`write_snapshot` (or a parallel writer).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    sort_by_id : bool, optional
+        Reorder every field of each set by ascending ``id`` (stable), giving a
+        result independent of the rank layout the file was written with.
+
+    Returns
+    -------
+    Snapshot
+
+    Raises
+    ------
+    ValueError
+        If the file is missing, is not HDF5, is not a sphmpi snapshot (no
+        ``/meta`` or no ``schema_version``), or has a newer ``schema_version``
+        than this module supports.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"no snapshot file at {path}")
+    try:
+        f = h5py.File(path, "r")
+    except OSError as error:
+        raise ValueError(f"{path} is not a readable HDF5 file ({error})") from None
+    with f:
+        group = f.get("meta")
+        if not isinstance(group, h5py.Group) or "schema_version" not in group.attrs:
+            raise ValueError(f"{path} is not a sphmpi snapshot (no /meta group with schema_version)")
+        version = int(group.attrs["schema_version"])
+        if version > SCHEMA_VERSION:
+            raise ValueError(
+                f"{path} has schema_version {version}, newer than the supported "
+                f"{SCHEMA_VERSION}; upgrade sphmpi to read it"
+            )
+        meta = _decoded_meta(group.attrs, path)
+        particles = f.get("particles")
+        if not isinstance(particles, h5py.Group):
+            raise ValueError(f"{path} is not a sphmpi snapshot (no /particles group)")
+        sets = {}
+        for set_name, set_group in particles.items():
+            if not isinstance(set_group, h5py.Group):
+                raise ValueError(f"{path}: /particles/{set_name} is not a group of fields")
+            fields = {}
+            for field, dataset in set_group.items():
+                if not isinstance(dataset, h5py.Dataset):
+                    raise ValueError(f"{path}: /particles/{set_name}/{field} is not a dataset")
+                fields[field] = dataset[()]
+            sets[set_name] = fields
+    if sort_by_id:
+        for set_name, fields in sets.items():
+            if "id" not in fields:
+                raise ValueError(f"{path}: set '{set_name}' has no field 'id' to sort by")
+            order = np.argsort(fields["id"], kind="stable")
+            sets[set_name] = {field: data[order] for field, data in fields.items()}
+    return Snapshot(meta=meta, sets=sets)
+
+
+def _checked_sets(sets):
+    """Validated ``{set: {field: ndarray}}``; raises before any file is touched."""
+    if not isinstance(sets, Mapping):
+        raise ValueError(f"sets must be a mapping of set name to fields, got {type(sets).__name__}")
+    checked = {}
+    for set_name, fields in sets.items():
+        _check_name(set_name, "set name")
+        if not isinstance(fields, Mapping):
+            raise ValueError(f"set '{set_name}': fields must be a mapping, got {type(fields).__name__}")
+        missing = [name for name in REQUIRED_FIELDS if name not in fields]
+        if missing:
+            raise ValueError(f"set '{set_name}' lacks required field(s) {', '.join(missing)}")
+        arrays = {}
+        length = None
+        for field, values in fields.items():
+            _check_name(field, f"field name in set '{set_name}'")
+            data = np.asarray(values)
+            if data.ndim == 0:
+                raise ValueError(f"set '{set_name}' field '{field}' is a scalar; need one row per particle")
+            if data.dtype.kind not in "biufc":
+                raise ValueError(f"set '{set_name}' field '{field}' has non-numeric dtype {data.dtype}")
+            if length is None:
+                length, first = data.shape[0], field
+            elif data.shape[0] != length:
+                raise ValueError(
+                    f"set '{set_name}' field '{field}' has {data.shape[0]} rows, "
+                    f"but '{first}' has {length}"
+                )
+            arrays[field] = data
+        checked[set_name] = arrays
+    return checked
+
+
+def _check_name(name, what):
+    # "/" would silently create nested groups and "." is HDF5's current group.
+    if not isinstance(name, str) or not name or "/" in name or name == ".":
+        raise ValueError(f"invalid {what} {name!r}: need a non-empty string without '/'")
+
+
+def _encoded_meta(meta):
+    """Split ``meta`` into native attributes and JSON-encoded ones."""
+    if not isinstance(meta, Mapping):
+        raise ValueError(f"meta must be a mapping, got {type(meta).__name__}")
+    attributes, json_keys = {}, []
+    for key, value in meta.items():
+        if not isinstance(key, str) or not key:
+            raise ValueError(f"meta key {key!r} must be a non-empty string")
+        if key in _RESERVED_META:
+            raise ValueError(f"meta key '{key}' is reserved for the snapshot writer")
+        if isinstance(value, (str, bool, int, float, np.generic)):
+            if isinstance(value, np.generic) and value.dtype.kind not in "biufcU":
+                raise ValueError(f"meta['{key}'] has unsupported numpy type {value.dtype}")
+            if isinstance(value, int) and not isinstance(value, bool) and not -(2**63) <= value < 2**63:
+                raise ValueError(f"meta['{key}'] = {value} does not fit in 64 bits")
+            attributes[key] = value
+        elif isinstance(value, np.ndarray):
+            if value.dtype.kind not in "biufc":
+                raise ValueError(f"meta['{key}'] array has non-numeric dtype {value.dtype}")
+            attributes[key] = value
+        elif value is None or isinstance(value, (Mapping, list, tuple)):
+            try:
+                attributes[key] = json.dumps(value, default=_json_default)
+            except (TypeError, ValueError) as error:
+                raise ValueError(f"meta['{key}'] cannot be stored as JSON: {error}") from None
+            json_keys.append(key)
+        else:
+            raise ValueError(f"meta['{key}'] has unsupported type {type(value).__name__}")
+    return attributes, json_keys
+
+
+def _json_default(value):
+    """Numpy values inside nested meta, as plain Python for :func:`json.dumps`."""
+    if isinstance(value, (np.generic, np.ndarray)):
+        return value.tolist()
+    raise TypeError(f"object of type {type(value).__name__} is not JSON serialisable")
+
+
+def _decoded_meta(attrs, path):
+    json_keys = set(json.loads(attrs["json_keys"])) if "json_keys" in attrs else set()
+    meta = {}
+    for key, value in attrs.items():
+        if key == "json_keys":
+            continue
+        if key in json_keys:
+            try:
+                value = json.loads(value)
+            except (TypeError, ValueError) as error:
+                raise ValueError(f"{path}: meta attribute '{key}' is not valid JSON ({error})") from None
+        elif isinstance(value, np.generic):
+            value = value.item()
+        elif isinstance(value, bytes):
+            value = value.decode("utf-8")
+        meta[key] = value
+    return meta
+
+
+def _filter_options(data, compression):
+    if compression is None or data.size == 0:
+        return {}
+    # Whole rows per chunk keep a vector field's components together.
+    row_bytes = max(1, data.itemsize * int(np.prod(data.shape[1:], dtype=np.int64)))
+    rows = max(1, min(data.shape[0], _CHUNK_BYTES // row_bytes))
+    return {"compression": compression, "shuffle": True, "chunks": (rows, *data.shape[1:])}
+
+
+def _fsync_directory(directory):
+    # Makes the rename itself durable; not every platform or file system allows it.
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)

@@ -1,0 +1,39 @@
+"""The study and benchmark tools run end to end on tiny inputs (they are not timed)."""
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def run_tool(*args):
+    return subprocess.run([sys.executable, *map(str, args)], cwd=ROOT, capture_output=True,
+                          text=True, check=True, timeout=600)
+
+
+def test_interpolation_study_writes_csv_and_png(tmp_path):
+    run_tool(ROOT / "tools" / "interpolation_study.py", "--quick", "--out", tmp_path)
+    with open(tmp_path / "errors.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert {r["kernel"] for r in rows} == {"cubic_spline", "wendland_c2"}
+    assert {r["set"] for r in rows} == {"regular", "perturbed", "continuous"}
+    assert all(float(r["time_s"]) > 0 and float(r["L1"]) > 0 for r in rows)
+    with open(tmp_path / "orders.csv") as fh:
+        orders = {(r["kernel"], r["set"], r["quantity"], r["form"]): float(r["order"])
+                  for r in csv.DictReader(fh)}
+    assert orders[("cubic_spline", "continuous", "field", "standard")] >= 1.9
+    assert orders[("cubic_spline", "regular", "gradient", "corrected")] >= 1.9
+    assert (tmp_path / "interpolation_study.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_interpolation_benchmark_reports_throughput(tmp_path):
+    out = tmp_path / "bench.json"
+    run_tool(ROOT / "tools" / "bench_interpolation.py", "--n", "10000", "--repeat", "1",
+             "--reach", "1", "2", "--out", out)
+    results = json.loads(out.read_text())["results"]
+    assert [r["reach"] for r in results] == [1, 2]
+    for r in results:
+        assert 20.0 < r["neighbours_mean"] < 22.0  # pi (2.6)^2 ~ 21.2 on the lattice
+        assert r["field_gradient_pairs_per_s"] > 0 and r["peak_bytes_per_particle"] > 0
