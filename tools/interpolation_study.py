@@ -70,10 +70,10 @@ def timed(fn, repeat):
 
 
 def applicable(kernel, quantity, form, kind):
-    if kind == "continuous":
-        return quantity == "field" and form == "standard"
     if not kernel.finite_at_origin and quantity == "field":
         return False
+    if kind == "continuous":
+        return quantity == "field" and form == "standard"
     return not (quantity == "laplacian" and form == "standard" and not kernel.smooth_at_origin)
 
 

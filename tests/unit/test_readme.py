@@ -1,0 +1,33 @@
+"""The README's commands and examples are the ones that work."""
+import re
+import subprocess
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+README = (ROOT / "README.md").read_text()
+
+
+def block_after(marker):
+    match = re.search(rf"<!-- {marker} -->\n```bash\n(.*?)\n```", README, re.S)
+    assert match, f"no command block after <!-- {marker} -->"
+    return match.group(1)
+
+
+def test_quick_start_is_two_single_line_commands():
+    for marker in ("quickstart:main", "quickstart:test"):
+        command = block_after(marker)
+        assert "\n" not in command and command.startswith("python3 -m venv .venv && ")
+    assert "pytest" in block_after("quickstart:test")
+    assert "[mpich" in block_after("quickstart:main")
+
+
+def test_ci_runs_the_readme_test_command_verbatim():
+    awk = (ROOT / ".ci" / "run").read_text().split("command=$(awk ", 1)[1].split(" README.md)", 1)[0]
+    extracted = subprocess.run(["awk", awk.strip("'"), "README.md"], cwd=ROOT, text=True,
+                               capture_output=True, check=True).stdout.strip()
+    assert extracted == block_after("quickstart:test")
+
+
+def test_python_examples_run():
+    for code in re.findall(r"```python\n(.*?)```", README, re.S):
+        exec(compile(code, "README.md", "exec"), {})
