@@ -38,7 +38,7 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 __all__ = ["REQUIRED", "OVERRIDE_SOURCE", "ConfigError", "FrozenMap", "Problem", "check_schema",
-           "document", "dumps_toml", "load", "option", "parse", "to_dict"]
+           "document", "dumps_toml", "load", "option", "parse", "read", "to_dict"]
 
 T = TypeVar("T")
 OVERRIDE_SOURCE = "--set"  # source of the problems of malformed overrides
@@ -434,24 +434,17 @@ def _apply_overrides(data: Mapping, overrides: Iterable[str]) -> tuple[dict, lis
     return data, problems
 
 
-def load(cls: type[T], path, *, overrides: Iterable[str] = ()) -> T:
-    """Read the TOML file *path* into the schema *cls*, see :func:`parse`.
+def read(path, *, overrides: Iterable[str] = ()) -> dict[str, Any]:
+    """The TOML file *path* as a plain dict, with the ``--set`` *overrides* applied.
 
-    Parameters
-    ----------
-    path
-        ``str`` or path-like; it is the source named by every problem.
-    overrides
-        ``dotted.key=value`` strings (the ``--set`` option), applied in order
-        before validation.  The value is read as a TOML value, else as a bare
-        string; keys may index arrays (``particles[0].spacing=0.01``), and
-        missing tables are created.
+    Overrides are ``dotted.key=value`` strings applied in order: the value is read
+    as a TOML value, else as a bare string; keys may index arrays
+    (``particles[0].spacing=0.01``), and missing tables are created.
 
     Raises
     ------
     ConfigError
-        For an unreadable file, a TOML syntax error, malformed overrides and
-        every invalid value.
+        For an unreadable file, a TOML syntax error and malformed overrides.
     """
     try:
         with open(path, "rb") as fh:
@@ -463,9 +456,24 @@ def load(cls: type[T], path, *, overrides: Iterable[str] = ()) -> T:
     except tomllib.TOMLDecodeError as exc:
         message = f"invalid TOML: {exc}"
     else:
-        return parse(cls, data, source=str(path), overrides=overrides)
+        data, problems = _apply_overrides(data, overrides)
+        if problems:
+            raise ConfigError(problems)
+        return data
     malformed = [p for p in map(_read_override, overrides) if isinstance(p, Problem)]
     raise ConfigError([Problem(str(path), "", message), *malformed])
+
+
+def load(cls: type[T], path, *, overrides: Iterable[str] = ()) -> T:
+    """Read the TOML file *path* (see :func:`read`) into the schema *cls* (see :func:`parse`).
+
+    Raises
+    ------
+    ConfigError
+        For an unreadable file, a TOML syntax error, malformed overrides and
+        every invalid value, naming *path* as the source.
+    """
+    return parse(cls, read(path, overrides=overrides), source=str(path))
 
 
 def _freeze(value):

@@ -14,6 +14,7 @@ functions ``f``, ``df``, ``d2f``.
 """
 from __future__ import annotations
 
+import itertools
 import textwrap
 
 from .. import cells, kernels
@@ -48,45 +49,73 @@ def module_header(kernel) -> str:
         """)
 
 
+def expand(text: str, dim: int) -> str:
+    """Repeat every line that holds ``{d}`` (and ``{e}``) once per dimension (pair).
+
+    ``acc_a{d} += f * dx{d}`` becomes ``acc_a0 += f * dx0`` and ``acc_a1 += f * dx1``
+    in 2-D; other braces are left alone.
+    """
+    out = []
+    for line in textwrap.dedent(text).strip("\n").splitlines():
+        keys = [k for k in ("d", "e") if "{" + k + "}" in line]
+        for combo in itertools.product(range(dim), repeat=len(keys)):
+            expanded = line
+            for key, value in zip(keys, combo):
+                expanded = expanded.replace("{" + key + "}", str(value))
+            out.append(expanded)
+    return "\n".join(out)
+
+
+def _block(text, indent):
+    body = textwrap.dedent(text).strip("\n")
+    return textwrap.indent(body, " " * indent) if body else " " * indent + "pass"
+
+
 def gather(name: str, dim: int, args: str, body: str, init: str = "", final: str = "",
-           setup: str = "") -> str:
+           setup: str = "", targets: str = "points") -> str:
     """Source of one ``@njit`` gather sweep.
 
-    The function is ``name(xt, xs, grid, cell_start, h, <args>)``: targets
-    ``xt`` (n_t, dim), sorted particle positions ``xs`` and the cell list.
-    ``setup`` runs once, ``init`` and ``final`` once per target around the
-    pair loop, ``body`` once per pair inside the support.
+    With ``targets="points"`` the function is ``name(xt, xs, grid, cell_start, h,
+    <args>)`` and sums around the points ``xt`` (n_t, dim); with
+    ``targets="indices"`` it is ``name(targets, xs, grid, cell_start, h, <args>)``
+    and sums around the particles ``xs[targets]`` (``i`` is then the particle's
+    index).  ``xs`` are the cell-sorted particle positions.  ``setup`` runs once,
+    ``init`` and ``final`` once per target around the pair loop, ``body`` once
+    per pair inside the support.
     """
-    target = "\n".join(f"xi{a} = xt[i, {a}]" for a in range(dim))
+    if targets == "points":
+        head, loop = "xt", "for i in range(xt.shape[0]):"
+        target = "\n".join(f"xi{a} = xt[i, {a}]" for a in range(dim))
+    elif targets == "indices":
+        head, loop = "targets", "for t in range(targets.shape[0]):"
+        target = "i = targets[t]\n" + "\n".join(f"xi{a} = xs[i, {a}]" for a in range(dim))
+    else:
+        raise ValueError(f"targets must be 'points' or 'indices', not {targets!r}")
     displacement = "\n".join(f"dx{a} = xi{a} - (xs[j, {a}] + s{a})" for a in range(dim))
     distance = " + ".join(f"dx{a} * dx{a}" for a in range(dim))
     coords = ", ".join([f"xi{a}" for a in range(dim)] + ["0.0"] * (3 - dim))
-
-    def block(text, indent):
-        return textwrap.indent(textwrap.dedent(text).strip("\n"), " " * indent) or " " * indent + "pass"
-
     return f'''
 @numba.njit(cache=True, error_model="numpy", fastmath={FASTMATH})
-def {name}(xt, xs, grid, cell_start, h, {args}):
+def {name}({head}, xs, grid, cell_start, h, {args}):
     inv_h = 1.0 / h
     r2max = (SUPPORT * h) ** 2
     w_scale = SIGMA * inv_h ** DIM
     dw_scale = w_scale * inv_h
     d2w_scale = dw_scale * inv_h
     nrows = row_count(grid)
-{block(setup, 4)}
-    for i in range(xt.shape[0]):
-{block(target, 8)}
-{block(init, 8)}
+{_block(setup, 4)}
+    {loop}
+{_block(target, 8)}
+{_block(init, 8)}
         c0, c1, c2 = cell_coords(grid, {coords})
         for row in range(nrows):
             start, end, s0, s1, s2 = row_range(grid, cell_start, c0, c1, c2, row)
             for j in range(start, end):
-{block(displacement, 16)}
+{_block(displacement, 16)}
                 r2 = {distance}
                 if r2 < r2max:
                     r = math.sqrt(r2)
                     q = r * inv_h
-{block(body, 20)}
-{block(final, 8)}
+{_block(body, 20)}
+{_block(final, 8)}
 '''

@@ -1,0 +1,93 @@
+"""The canonical particle fields and the struct-of-arrays that holds only a Plan's fields.
+
+Every field a term may read, accumulate or evolve is declared once here, with its
+shape and meaning.  A :class:`ParticleSet` allocates just the fields its Plan
+names: a scene without walls never allocates the wall fields, and so never
+sends or writes them either.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Field", "FIELDS", "FLUID", "WALL", "SET_NAMES", "ParticleSet"]
+
+#: Values of the ``kind`` field.
+FLUID, WALL = 0, 1
+SET_NAMES = ("fluid", "wall")
+
+
+@dataclass(frozen=True)
+class Field:
+    """One particle field: ``vector`` fields have ``dim`` components."""
+
+    name: str
+    vector: bool
+    dtype: str
+    unit: str
+    doc: str
+
+
+_TABLE = [
+    Field("id", False, "int64", "1", "global particle id, unique and persistent"),
+    Field("kind", False, "int8", "1", "particle set: 0 fluid, 1 wall"),
+    Field("x", True, "float64", "m", "position"),
+    Field("v", True, "float64", "m/s", "velocity (prescribed on walls)"),
+    Field("m", False, "float64", "kg (per unit depth in 2-D)", "mass"),
+    Field("rho", False, "float64", "kg/m^3", "density"),
+    Field("p", False, "float64", "Pa", "pressure"),
+    Field("cs", False, "float64", "m/s", "speed of sound"),
+    Field("a", True, "float64", "m/s^2", "acceleration dv/dt"),
+    Field("drho", False, "float64", "kg/m^3/s", "density rate drho/dt"),
+    Field("v_hat", True, "float64", "m/s", "wall velocity seen by the viscous term (Adami 2012)"),
+    Field("grad_rho", True, "float64", "kg/m^4", "renormalised density gradient (Antuono 2010)"),
+    Field("v_adv", True, "float64", "m/s", "advection (transport) velocity (Adami 2013)"),
+    Field("a_bg", True, "float64", "m/s^2", "background-pressure acceleration (Adami 2013)"),
+    Field("nbrs", False, "int32", "1", "neighbours within the support, this step"),
+    Field("v0", True, "float64", "m/s", "velocity at the start of the step (predictor-corrector)"),
+    Field("rho0", False, "float64", "kg/m^3", "density at the start of the step (predictor-corrector)"),
+    Field("x0", True, "float64", "m", "position at the start of the step (predictor-corrector)"),
+]
+FIELDS = {f.name: f for f in _TABLE}
+
+
+class ParticleSet:
+    """Struct of arrays with only the named fields; particles in cell order.
+
+    Parameters
+    ----------
+    names : the fields to allocate (unknown names raise ValueError).
+    n : number of particles.
+    dim : spatial dimension.
+    """
+
+    def __init__(self, names, n, dim):
+        unknown = sorted(set(names) - set(FIELDS))
+        if unknown:
+            raise ValueError(f"unknown particle fields {unknown}; known: {', '.join(FIELDS)}")
+        self.dim = dim
+        self.n = n
+        self.arrays = {}
+        for name in names:
+            f = FIELDS[name]
+            shape = (n, dim) if f.vector else (n,)
+            self.arrays[name] = np.zeros(shape, dtype=f.dtype)
+
+    def __getitem__(self, name):
+        return self.arrays[name]
+
+    def __contains__(self, name):
+        return name in self.arrays
+
+    @property
+    def names(self):
+        return tuple(self.arrays)
+
+    def permute(self, order):
+        """Reorder every field by ``order`` (new position k holds old particle order[k])."""
+        for name, a in self.arrays.items():
+            self.arrays[name] = np.ascontiguousarray(a[order])
+
+    def nbytes(self):
+        return sum(a.nbytes for a in self.arrays.values())

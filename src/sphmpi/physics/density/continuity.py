@@ -1,0 +1,35 @@
+"""Continuity equation, drho_i/dt = rho_i sum_j V_j (v_i - v_j) . grad_i W_ij.
+
+The volume form of Adami, Hu & Adams (2012), J. Comput. Phys. 231, 7057, eq. (24)
+(Monaghan 1992, ARA&A 30, 543, eq. 3.3 with m_j = rho_j V_j); wall neighbours
+enter with their prescribed velocity and extrapolated density.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from sphmpi.physics.term import Snippet, Term
+
+
+@dataclass(frozen=True)
+class Params:
+    """The continuity equation has no parameters."""
+
+
+TERM = Term(
+    key="density.continuity",
+    params=Params,
+    reference="Adami, Hu & Adams (2012), J. Comput. Phys. 231, 7057, eq. (24)",
+    fields=("rho", "drho", "v"),
+    evolves=("rho",),
+    slots={
+        "forces": Snippet(
+            writes=("drho",), reads_i=("rho", "v"), reads_j=("m", "rho", "v"),
+            pair="""
+                vdx = 0.0
+                vdx += (v_i{d} - v_j{d}) * dx{d}
+                acc_drho += m_j / rho_j * vdx * fac_ij
+                """,
+            final="acc_drho *= rho_i"),
+    },
+)

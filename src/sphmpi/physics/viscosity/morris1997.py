@@ -1,0 +1,40 @@
+"""Laminar viscosity, a_i = sum_j m_j (mu_i + mu_j) x_ij . grad_i W_ij v_ij / (rho_i rho_j (r_ij^2 + eta^2)).
+
+Morris, Fox & Zhu (1997), J. Comput. Phys. 136, 214, eq. (8), with mu = rho nu
+and eta = 0.1 h.  Against wall neighbours the wall's extrapolated velocity v_hat
+enters (``vshear_j``; Adami, Hu & Adams 2012, eq. 22), which makes the wall no-slip.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from sphmpi.config import option
+from sphmpi.physics.term import Snippet, Term
+
+
+@dataclass(frozen=True)
+class Params:
+    nu: float = option(doc="kinematic viscosity", unit="m^2/s", gt=0.0)
+
+
+def _constants(p, ctx):
+    return {"nu": p.nu, "eta2": 0.01 * ctx.h ** 2}
+
+
+TERM = Term(
+    key="viscosity.morris1997",
+    params=Params,
+    reference="Morris, Fox & Zhu (1997), J. Comput. Phys. 136, 214, eq. (8)",
+    fields=("a", "rho", "v", "m"),
+    constants=_constants,
+    dt_bound="viscous",
+    slots={
+        "forces": Snippet(
+            writes=("a",), reads_i=("v", "rho"), reads_j=("m", "rho", "vshear"),
+            pair="""
+                visc = (m_j * (rho_i + rho_j) * viscosity_nu * r2 * fac_ij
+                        / (rho_i * rho_j * (r2 + viscosity_eta2)))
+                acc_a{d} += visc * (v_i{d} - vshear_j{d})
+                """),
+    },
+)

@@ -1,0 +1,46 @@
+"""Names of terms, integrators and references, resolved lazily.
+
+``family.variant`` names a term in ``sphmpi/physics/<family>/<variant>.py``; the
+module is imported only when a scene names it, so an absent term costs nothing.
+Unknown names are answered with the known ones.
+"""
+from __future__ import annotations
+
+import difflib
+import importlib
+
+__all__ = ["TERMS", "FAMILY_ORDER", "REQUIRED_FAMILIES", "load_term", "suggest"]
+
+#: Every term: family -> variants.  The order of the families is the order in
+#: which their snippets run inside a slot (walls before the equation of state,
+#: which turns the wall pressure into a density).
+TERMS = {
+    "boundary": ("adami2012",),
+    "eos": ("tait", "linear"),
+    "density": ("continuity", "summation"),
+    "density_diffusion": ("molteni2009",),
+    "pressure": ("symmetric",),
+    "viscosity": ("monaghan1992", "morris1997"),
+    "body_force": ("gravity",),
+}
+FAMILY_ORDER = tuple(TERMS)
+
+#: Families every fluid scene must name (one variant each).
+REQUIRED_FAMILIES = ("eos", "density", "pressure")
+
+
+def suggest(name, known):
+    """' did you mean ...?' or the list of known names."""
+    close = difflib.get_close_matches(name, known, n=1)
+    if close:
+        return f"did you mean {close[0]!r}?"
+    return "known: " + ", ".join(repr(k) for k in known)
+
+
+def load_term(family, variant):
+    """The :class:`~sphmpi.physics.term.Term` ``family.variant`` (imports its module)."""
+    if family not in TERMS:
+        raise KeyError(f"unknown term family {family!r}; {suggest(family, TERMS)}")
+    if variant not in TERMS[family]:
+        raise KeyError(f"unknown {family} term {variant!r}; {suggest(variant, TERMS[family])}")
+    return importlib.import_module(f"sphmpi.physics.{family}.{variant}").TERM
