@@ -3,6 +3,72 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
+
+EXIT_INVALID = 2  # exit status for an invalid scene or command line
+
+
+def _load(args):
+    """(scene, terms) or None after printing every problem."""
+    from sphmpi.config import ConfigError
+    from sphmpi.scene import load_scene
+
+    try:
+        return load_scene(args.scene, overrides=args.set)
+    except ConfigError as err:
+        print(f"sphmpi: invalid scene ({len(err.problems)} problem"
+              f"{'s' if len(err.problems) != 1 else ''}):", file=sys.stderr)
+        for problem in err.problems:
+            print(f"  {problem}", file=sys.stderr)
+        return None
+
+
+def _validate(args):
+    loaded = _load(args)
+    if loaded is None:
+        return EXIT_INVALID
+    print(f"{args.scene}: valid ({loaded[0].name}, {len(loaded[1])} terms)")
+    return 0
+
+
+def _plan(args):
+    from sphmpi.plan import make_plan
+
+    loaded = _load(args)
+    if loaded is None:
+        return EXIT_INVALID
+    try:
+        plan = make_plan(*loaded)
+    except ValueError as err:
+        print(f"sphmpi: {err}", file=sys.stderr)
+        return EXIT_INVALID
+    print(plan.to_json() if args.json else plan.describe())
+    return 0
+
+
+def _run(args):
+    from sphmpi.driver import run
+
+    loaded = _load(args)
+    if loaded is None:
+        return EXIT_INVALID
+    scene, terms = loaded
+    out = args.out if args.out is not None else Path("out") / scene.name
+    try:
+        status, _ = run(scene, terms, out, max_steps=args.max_steps, quiet=args.quiet,
+                        scene_dir=Path(args.scene).resolve().parent)
+    except ValueError as err:  # bad input found while setting up (geometry, files)
+        print(f"sphmpi: {err}", file=sys.stderr)
+        return EXIT_INVALID
+    return status
+
+
+def _docs(args):
+    from sphmpi.config import document
+    from sphmpi.scene import Scene
+
+    print(document(Scene, title="Scene file reference"))
+    return 0
 
 
 def _kernels(args):
@@ -24,9 +90,27 @@ def _kernels(args):
 def build_parser():
     from sphmpi import __version__
 
-    parser = argparse.ArgumentParser(prog="sphmpi", description=__doc__.split(":")[0])
+    parser = argparse.ArgumentParser(prog="sphmpi", description="Distributed-memory SPH.")
     parser.add_argument("--version", action="version", version=f"sphmpi {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
+
+    def scene_command(name, help_text, func):
+        p = sub.add_parser(name, help=help_text)
+        p.add_argument("scene", help="scene file (TOML)")
+        p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                       help="override a scene value, e.g. --set dx=0.01 (repeatable)")
+        p.set_defaults(func=func)
+        return p
+
+    run_p = scene_command("run", "run a scene", _run)
+    run_p.add_argument("--out", type=Path, help="output folder (default out/<scene name>)")
+    run_p.add_argument("--max-steps", type=int, help="stop after N steps (final snapshot kept)")
+    run_p.add_argument("--quiet", action="store_true", help="no progress bar")
+    plan_p = scene_command("plan", "print the Plan a scene derives, and what it leaves out",
+                           _plan)
+    plan_p.add_argument("--json", action="store_true", help="machine-readable output")
+    scene_command("validate", "check a scene and report every problem", _validate)
+    sub.add_parser("docs", help="print the scene-file reference").set_defaults(func=_docs)
     sub.add_parser("kernels", help="list the smoothing kernels").set_defaults(func=_kernels)
     return parser
 

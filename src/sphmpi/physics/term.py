@@ -5,10 +5,11 @@ A term is pure data.  The solver pipeline (:mod:`sphmpi.codegen.solver`) has fix
 
 ``density``
     fluid targets, all neighbours: summation density.
+``eos``
+    fluid targets, no neighbours: pressure and sound speed (a per-particle map;
+    only ``final`` lines, which address the arrays directly, e.g. ``p[i]``).
 ``wall``
     wall targets, fluid neighbours: wall pressure and velocity (Adami 2012).
-``density_gradient``
-    fluid targets, fluid neighbours: renormalised density gradient.
 ``forces``
     fluid targets, all neighbours: accelerations and density rates.
 
@@ -18,7 +19,8 @@ fields of the target and the neighbour (components ``name_i0``, ``name_i1``
 ... for vector fields), ``acc_<field>`` the slot's accumulators, and a line with
 ``{d}`` is repeated for every dimension d.  Pair geometry: ``dx{d}`` (x_i - x_j),
 ``r``, ``r2``, ``w_ij`` (W), ``fac_ij`` (dW/dr / r, so grad_i W_ij = fac_ij dx;
-zero for the self pair), ``kind_j``.  Run-time constants are read by the names
+zero for the self pair), ``kind_j``, and ``vshear_j{d}``: the neighbour's velocity
+as a viscous term sees it (``v_hat`` on walls).  Run-time constants are read by the names
 the term's :attr:`Term.constants` function returns, prefixed ``<family>_``.
 """
 from __future__ import annotations
@@ -28,7 +30,7 @@ from typing import Callable
 
 __all__ = ["Snippet", "Term", "Context", "SLOTS"]
 
-SLOTS = ("density", "wall", "density_gradient", "forces")
+SLOTS = ("density", "eos", "wall", "forces")
 
 
 @dataclass(frozen=True)
@@ -53,6 +55,7 @@ class Context:
     dx: float
     rho0: float
     c0: float
+    g: tuple = ()
 
 
 @dataclass(frozen=True)

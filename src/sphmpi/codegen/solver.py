@@ -1,0 +1,114 @@
+"""Render a Plan's stages into one generated Numba module.
+
+Each gather stage becomes ``<slot>(targets, xs, grid, cell_start, h, c, <fields>)``
+built on :func:`sphmpi.codegen.skeleton.gather`; the ``eos`` stage becomes a
+per-particle map ``eos(targets, c, <fields>)``.  ``c`` holds the run-time
+constants (unpacked to named locals at the top of each function), so a changed
+parameter never recompiles; the structure (terms, dimension, kernel) is fixed in
+the source, so no inner loop tests for an absent term.
+"""
+from __future__ import annotations
+
+import re
+import textwrap
+
+from .. import kernels, registry
+from ..fields import FIELDS
+from . import load_module
+from .skeleton import DEPENDS, FASTMATH, expand, gather, module_header
+
+__all__ = ["render", "compile_plan"]
+
+
+def _unpack(plan):
+    return "\n".join(f"{name} = c[{k}]" for k, name in enumerate(plan.constants))
+
+
+def _loads(names, suffix, index):
+    lines = []
+    for name in names:
+        if FIELDS[name].vector:
+            lines.append(f"{name}_{suffix}{{d}} = {name}[{index}, {{d}}]")
+        else:
+            lines.append(f"{name}_{suffix} = {name}[{index}]")
+    return "\n".join(lines)
+
+
+def _accumulators(writes, template):
+    lines = []
+    for name in writes:
+        comp = "{d}" if FIELDS[name].vector else ""
+        lines.append(template.format(name=name, comp=comp,
+                                     index=", {d}" if FIELDS[name].vector else ""))
+    return "\n".join(lines)
+
+
+def _stage_source(plan, stage, snippets, has_walls):
+    dim = plan.dim
+    args = "c, " + ", ".join(plan.fields)
+    if stage.neighbours is None:  # per-particle map
+        body = "\n".join(s.final for s in snippets)
+        return f'''
+@numba.njit(cache=True, error_model="numpy", fastmath={FASTMATH})
+def {stage.slot}(targets, {args}):
+{textwrap.indent(expand(_unpack(plan), dim), "    ") or "    pass"}
+    for t in range(targets.shape[0]):
+        i = targets[t]
+{textwrap.indent(expand(textwrap.dedent(body), dim), "        ")}
+'''
+    reads_i = sorted({r for s in snippets for r in s.reads_i})
+    reads_j = sorted({r for s in snippets for r in s.reads_j} - {"vshear", "kind"})
+    pair_text = "\n".join(textwrap.dedent(s.pair) for s in snippets)
+    init = [_loads(reads_i, "i", "i"),
+            _accumulators(stage.writes, "acc_{name}{comp} = 0.0")]
+    if stage.slot == "forces":
+        init.append("nb = 0")
+    init += [textwrap.dedent(s.init) for s in snippets]
+    body = []
+    if stage.neighbours == "fluid":
+        body.append("if kind[j] != 0:\n    continue")
+    if any(s.needs_w for s in snippets):
+        body.append("w_ij = w_scale * f(q)")
+    if "fac_ij" in pair_text:
+        body.append("fac_ij = dw_scale * df(q) / r if r > 0.0 else 0.0")
+    if "kind_j" in pair_text or "vshear_j" in pair_text:
+        body.append("kind_j = kind[j]")
+    uses_vshear = "vshear_j" in pair_text
+    body.append(_loads(sorted(set(reads_j) | ({"v"} if uses_vshear else set())), "j", "j"))
+    if uses_vshear:
+        body.append("vshear_j{d} = v_hat[j, {d}] if kind_j == 1 else v_j{d}" if has_walls
+                    else "vshear_j{d} = v_j{d}")
+    if stage.slot == "forces":
+        body.append("nb += 1")
+    body.append(pair_text)
+    final = [textwrap.dedent(s.final) for s in snippets]
+    final.append(_accumulators(stage.writes, "{name}[i{index}] = acc_{name}{comp}"))
+    if stage.slot == "forces":
+        final.append("nbrs[i] = nb")
+    join = lambda parts: expand("\n".join(p for p in parts if p.strip()), dim)  # noqa: E731
+    return gather(stage.slot, dim, args, body=join(body), init=join(init), final=join(final),
+                  setup=expand(_unpack(plan), dim), targets="indices")
+
+
+def render(plan):
+    """Source of the generated module of ``plan``."""
+    kernel = kernels.get(plan.kernel, plan.dim)
+    has_walls = "wall" in plan.sets
+    parts = [module_header(kernel), f"# Plan: {plan.name}; terms: {', '.join(plan.terms)}\n"]
+    for stage in plan.stages:
+        snippets = []
+        for key in stage.terms:
+            family, variant = key.split(".")
+            snippets.append(registry.load_term(family, variant).slots[stage.slot])
+        parts.append(_stage_source(plan, stage, snippets, has_walls))
+    source = "".join(parts)
+    # A snippet line must not reach the module unexpanded.
+    leftover = re.search(r"\{[de]\}", source)
+    if leftover:
+        raise ValueError(f"unexpanded dimension index in the generated source at {leftover.start()}")
+    return source
+
+
+def compile_plan(plan):
+    """Import (generating on first use) the module of ``plan``'s stages."""
+    return load_module(f"plan_{plan.name}_{plan.dim}d", render(plan), DEPENDS)

@@ -1,0 +1,232 @@
+"""The time loop: orders the layers, holds no physics.
+
+One step: integrator (kicks, drift, rates = cell list + stages), health check,
+time step, output when due, diagnostics.  The run writes its resolved scene,
+snapshots and run card into the output folder.
+"""
+from __future__ import annotations
+
+import math
+import platform
+import sys
+import time as clock
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__, config
+from .cells import build_cells, make_grid
+from .codegen.solver import compile_plan
+from .comparisons import make_comparison
+from .diagnostics.health import HealthError, Monitor
+from .diagnostics.progress import Progress
+from .diagnostics.runcard import format_summary, write_run_card
+from .diagnostics.timers import PhaseTimers
+from .fields import FLUID, SET_NAMES
+from .initial import make_particles
+from .integrators import SCHEMES
+from .integrators.updates import wrap as wrap_positions
+from .io.snapshot import snapshot_name, write_snapshot
+from .plan import constant_values, make_plan
+from .timestep import bound, signal_and_force
+
+__all__ = ["run", "State", "Solver"]
+
+EXIT_HEALTH = 3  # exit status of a run stopped by the health monitor
+
+
+@dataclass
+class State:
+    """The particles and where the loop stands."""
+
+    particles: object
+    evolved_rates: tuple
+    fluid: np.ndarray = None
+    wall: np.ndarray = None
+    t: float = 0.0
+    step: int = 0
+    dt: float = 0.0
+
+
+@dataclass
+class Solver:
+    """Rates of a Plan: cell list, particle reordering and the generated stages."""
+
+    plan: object
+    scene: object
+    module: object
+    constants: np.ndarray
+    timers: PhaseTimers
+    grid: object = None
+    cells: object = None
+    reach: int = 2
+    lower: np.ndarray = field(init=False)
+    period: np.ndarray = field(init=False)
+
+    def __post_init__(self):
+        d = self.plan.dim
+        self.lower = np.asarray(self.scene.domain.lower, float)
+        upper = np.asarray(self.scene.domain.upper, float)
+        self.period = np.array([upper[a] - self.lower[a] if a in self.plan.periodic else 0.0
+                                for a in range(d)])
+        self.h = self.scene.kernel.h_over_dx * self.scene.dx
+        self.radius = self.plan.support * self.h
+        self.upper = upper
+
+    def rates(self, state):
+        """Sort into cells (reordering the particles) and run every stage."""
+        p = state.particles
+        with self.timers.phase("neighbour_search"):
+            self.grid = make_grid(p["x"], self.radius, self.lower, self.upper,
+                                  self.plan.periodic, self.reach)
+            self.cells = build_cells(p["x"], self.grid, p["id"])
+            p.permute(self.cells.order)
+            kind = p["kind"]
+            state.fluid = np.flatnonzero(kind == FLUID)
+            state.wall = np.flatnonzero(kind != FLUID)
+        arrays = [p[f] for f in self.plan.fields]
+        for stage in self.plan.stages:
+            targets = state.fluid if stage.targets == "fluid" else state.wall
+            fn = getattr(self.module, stage.slot)
+            with self.timers.phase(stage.slot):
+                if stage.neighbours is None:
+                    fn(targets, self.constants, *arrays)
+                else:
+                    fn(targets, p["x"], self.grid, self.cells.cell_start, self.h,
+                       self.constants, *arrays)
+
+    def wrap(self, state):
+        if self.plan.periodic:
+            wrap_positions(state.fluid, state.particles["x"], self.lower, self.period)
+
+    def time_step(self, state, terms):
+        if self.scene.time.dt is not None:
+            return self.scene.time.dt, "fixed"
+        p = state.particles
+        cs = p["cs"] if "cs" in p else np.zeros(0)
+        signal, accel = signal_and_force(state.fluid, cs, p["v"], p["a"])
+        nu = next((t.params.nu for t in terms if t.key == "viscosity.morris1997"), math.inf)
+        return bound(self.plan.dt_bounds, h=self.h, time=self.scene.time, signal=signal,
+                     accel=accel, nu=nu)
+
+
+def _sets(particles, fields):
+    kind = particles["kind"]
+    out = {}
+    for k, name in enumerate(SET_NAMES):
+        sel = np.flatnonzero(kind == k)
+        if len(sel):
+            out[name] = {f: particles[f][sel] for f in fields if f in particles}
+    return out
+
+
+def _write(out_dir, index, state, plan, scene_dict, compression):
+    path = out_dir / "snapshots" / snapshot_name(index)
+    write_snapshot(path, _sets(state.particles, plan.output_fields),
+                   meta={"time": state.t, "step": state.step, "scene": scene_dict,
+                         "plan": plan.to_dict()}, compression="gzip" if compression else None)
+    return path
+
+
+def run(scene, terms, out_dir, *, max_steps=None, quiet=False, scene_dir=Path(".")):
+    """Run ``scene`` into ``out_dir``; returns (exit status, run card)."""
+    wall_start = clock.perf_counter()
+    out_dir = Path(out_dir)
+    (out_dir / "snapshots").mkdir(parents=True, exist_ok=True)
+    timers = PhaseTimers()
+    plan = make_plan(scene, terms)
+    scene_dict = config.to_dict(scene)
+    (out_dir / "scene.toml").write_text(config.dumps_toml(scene_dict))
+    with timers.phase("setup"):
+        particles = make_particles(scene, terms, plan, scene_dir=scene_dir)
+    with timers.phase("compile"):
+        module = compile_plan(plan)
+    solver = Solver(plan, scene, module, np.array(constant_values(plan, scene, terms)), timers)
+    state = State(particles, tuple(f"d{f}" for f in plan.evolved if f == "rho"))
+    solver.rates(state)
+    eos = next(t for t in terms if t.family == "eos").params
+    monitor = Monitor(scene.health, eos.rho0, solver.lower, solver.upper,
+                      np.array([1 if a in plan.periodic else 0 for a in range(plan.dim)]))
+    monitor.start(particles, state.fluid)
+    comparison = make_comparison(scene, terms)
+    step_fn = SCHEMES[plan.scheme]
+    t_end = scene.time.t_end
+    interval = scene.output.interval or t_end
+    next_output, index = interval, 0
+    with timers.phase("output"):
+        _write(out_dir, index, state, plan, scene_dict, scene.output.compression)
+    conservation0 = _conserved(state)
+    status, failure = 0, None
+    progress = Progress(t_end, enabled=False if quiet else None)
+    loop_start = clock.perf_counter()
+    try:
+        while state.t < t_end * (1 - 1e-12) and (max_steps is None or state.step < max_steps):
+            dt, limiter = solver.time_step(state, terms)
+            dt = min(dt, t_end - state.t)
+            with timers.phase("integration"):
+                step_fn(state, lambda: solver.rates(state), dt, lambda: solver.wrap(state))
+            state.t += dt
+            state.step += 1
+            state.dt = dt
+            monitor.check(state.particles, state.fluid, step=state.step, time=state.t, dt=dt)
+            if comparison is not None:
+                comparison.observe(state.t, state.particles, state.fluid)
+            if state.t >= next_output * (1 - 1e-12) and state.t < t_end * (1 - 1e-12):
+                index += 1
+                with timers.phase("output"):
+                    _write(out_dir, index, state, plan, scene_dict, scene.output.compression)
+                next_output += interval
+            progress.update(state.t, dt, state.step)
+    except HealthError as err:
+        status, failure = EXIT_HEALTH, err.report
+        print(f"sphmpi: {err}", file=sys.stderr)
+    finally:
+        progress.close()
+    loop_time = clock.perf_counter() - loop_start
+    with timers.phase("output"):
+        final = _write(out_dir, index + 1, state, plan, scene_dict, scene.output.compression)
+    card = _card(scene, plan, state, timers, wall_start, loop_time, conservation0, comparison,
+                 failure, final)
+    write_run_card(out_dir / "run.json", card)
+    print(format_summary(card))
+    return status, card
+
+
+def _conserved(state):
+    p, f = state.particles, state.fluid
+    m = p["m"][f]
+    return {"mass": float(m.sum()), "momentum": (m[:, None] * p["v"][f]).sum(axis=0).tolist(),
+            "kinetic_energy": float(0.5 * np.sum(m * np.sum(p["v"][f] ** 2, axis=1)))}
+
+
+def _card(scene, plan, state, timers, wall_start, loop_time, conservation0, comparison,
+          failure, final):
+    import numba
+
+    counts = {name: int(np.sum(state.particles["kind"] == k)) for k, name in enumerate(SET_NAMES)
+              if name in plan.sets}
+    n_fluid = counts["fluid"]
+    wall_time = clock.perf_counter() - wall_start
+    now = _conserved(state)
+    scale = max(abs(conservation0["mass"]), 1e-300)
+    card = {
+        "scene": scene.name, "n_particles": counts, "kernel": plan.kernel, "terms": plan.terms,
+        "integrator": plan.scheme, "ranks": 1, "threads": numba.get_num_threads(),
+        "versions": {"sphmpi": __version__, "numpy": np.__version__, "numba": numba.__version__,
+                     "python": platform.python_version()},
+        "steps": state.step, "sim_time": state.t, "wall_time_s": wall_time,
+        "loop_time_s": loop_time,
+        "particle_steps_per_s": n_fluid * state.step / loop_time if loop_time > 0 else 0.0,
+        "sim_per_wall": state.t / loop_time if loop_time > 0 else 0.0,
+        "phases": timers.totals(),
+        "conservation": {"mass_drift": (now["mass"] - conservation0["mass"]) / scale,
+                         "momentum": now["momentum"], "kinetic_energy": now["kinetic_energy"],
+                         "kinetic_energy_initial": conservation0["kinetic_energy"]},
+        "final_snapshot": str(final),
+    }
+    if comparison is not None and failure is None:
+        card["errors"] = comparison.errors(state.t, state.particles, state.fluid)
+    if failure is not None:
+        card["failure"] = failure
+    return card

@@ -1,0 +1,104 @@
+"""The initial particles of a scene: fluid boxes or a file, wall blocks, initial state."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from . import geometry, kernels
+from .fields import FLUID, WALL, ParticleSet
+from .reference.taylor_green import taylor_green
+
+__all__ = ["make_particles"]
+
+
+def _density_from_gauge_pressure(p, eos):
+    """Invert the scene's equation of state (a TermChoice of family eos) for p - p_b."""
+    q = eos.params
+    if eos.variant == "tait":
+        base = p * q.gamma / (q.rho0 * q.c0 ** 2) + 1.0
+        if np.any(base <= 0.0):
+            raise ValueError("the initial pressure is below the Tait law's cavitation limit")
+        return q.rho0 * base ** (1.0 / q.gamma)
+    return q.rho0 + p / q.c0 ** 2
+
+
+def _fluid(scene, scene_dir):
+    d = scene.dimension
+    if scene.fluid.file is not None:
+        path = Path(scene.fluid.file)
+        loaded = geometry.load_particles(path if path.is_absolute() else scene_dir / path,
+                                         dim=d, set_name="fluid")
+        return loaded["x"], loaded
+    boxes = [geometry.fill_box(b.lower, b.upper, scene.dx) for b in scene.fluid.boxes]
+    return np.concatenate(boxes) if boxes else np.zeros((0, d)), {}
+
+
+def make_particles(scene, terms, plan, *, scene_dir=Path(".")):
+    """A :class:`ParticleSet` with the Plan's fields, fluid first then walls, ids 0..n-1."""
+    d = scene.dimension
+    eos = next(t for t in terms if t.family == "eos")
+    rho0 = eos.params.rho0
+    xf, loaded = _fluid(scene, scene_dir)
+    walls, wall_v = [], []
+    if scene.wall is not None:
+        support = kernels.get(scene.kernel.name, d).support * scene.kernel.h_over_dx
+        default_layers = int(math.ceil(support - 1e-9))
+        for block in scene.wall.blocks:
+            xw = geometry.wall_layers(block.lower, block.upper, scene.dx,
+                                      layers=block.layers or default_layers, sides=block.sides)
+            walls.append(xw)
+            wall_v.append(np.broadcast_to(np.asarray(block.velocity or (0.0,) * d, float),
+                                          xw.shape))
+    xw = np.concatenate(walls) if walls else np.zeros((0, d))
+    nf, nw = len(xf), len(xw)
+    if nf == 0:
+        raise ValueError("the scene has no fluid particles")
+    lo, hi = np.asarray(scene.domain.lower), np.asarray(scene.domain.upper)
+    x = np.concatenate([xf, xw])
+    outside = np.flatnonzero(~((x >= lo) & (x <= hi)).all(axis=1))
+    if len(outside):
+        k = int(outside[0])
+        raise ValueError(f"{'fluid' if k < nf else 'wall'} particle {k if k < nf else k - nf} "
+                         f"at {x[k].tolist()} lies outside the domain {lo.tolist()}..{hi.tolist()}")
+    for axis in scene.domain.periodic:  # the period is half-open
+        x[:, axis] = lo[axis] + np.mod(x[:, axis] - lo[axis], hi[axis] - lo[axis])
+
+    p = ParticleSet(plan.fields, nf + nw, d)
+    p["id"][:] = np.arange(nf + nw)
+    p["kind"][:nf], p["kind"][nf:] = FLUID, WALL
+    p["x"][:] = x
+    pressure = np.zeros(nf)
+    vf = np.zeros((nf, d))
+    if scene.fluid.initial == "uniform":
+        vf[:] = scene.fluid.velocity
+    elif scene.fluid.initial == "taylor_green":
+        length = hi[0] - lo[0]
+        tg = taylor_green(xf[:, 0] - lo[0], xf[:, 1] - lo[1], 0.0, U=scene.fluid.amplitude,
+                          Re=1.0, rho=rho0, L=length)
+        vf[:, 0], vf[:, 1], pressure = tg.u, tg.v, tg.p
+    elif scene.fluid.initial == "hydrostatic":
+        g = np.asarray(next(t.params.g for t in terms if t.key == "body_force.gravity"))
+        up = -g / np.linalg.norm(g)
+        height = xf @ up
+        surface = height.max() + 0.5 * scene.dx  # the top particles sit dx/2 below it
+        pressure = rho0 * np.linalg.norm(g) * (surface - height)
+    if "v" in loaded:
+        vf[:] = loaded["v"]
+    if "p" in loaded:
+        pressure = loaded["p"]
+    rho_f = loaded.get("rho", _density_from_gauge_pressure(pressure, eos))
+    p["v"][:nf] = vf
+    if nw:
+        p["v"][nf:] = np.concatenate(wall_v)
+    p["rho"][:nf] = rho_f
+    p["rho"][nf:] = rho0
+    volume = scene.dx ** d
+    p["m"][:nf] = loaded.get("m", rho_f * volume)
+    p["m"][nf:] = rho0 * volume
+    if "p" in p:
+        p["p"][:nf] = pressure + eos.params.background_pressure
+    if "v_hat" in p:
+        p["v_hat"][:] = p["v"]
+    return p

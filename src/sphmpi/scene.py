@@ -1,0 +1,277 @@
+"""The scene file: one TOML file per case, parsed strictly into frozen dataclasses.
+
+``sphmpi docs scene`` prints the reference of every key, generated from the
+classes below.  The ``physics`` table names terms as ``[physics.<family>.<variant>]``
+with the term's parameters inside; each is checked against the term's own
+parameter class (:mod:`sphmpi.physics`), imported only when named.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+from . import config, kernels, registry
+from .config import ConfigError, Problem, option
+
+__all__ = ["Scene", "TermChoice", "load_scene", "parse_scene", "REFERENCES"]
+
+#: Comparisons a scene may name as its reference (see :mod:`sphmpi.comparisons`).
+REFERENCES = ("hydrostatic", "dam_break_front", "poiseuille", "couette", "taylor_green",
+              "cavity_ghia")
+
+
+@dataclass(frozen=True)
+class Domain:
+    """The computational box."""
+
+    lower: tuple[float, ...] = option(doc="lower corner", unit="m")
+    upper: tuple[float, ...] = option(doc="upper corner", unit="m")
+    periodic: tuple[int, ...] = option((), doc="axes that wrap (0 = x, 1 = y, 2 = z)")
+
+    def __post_init__(self):
+        if len(self.lower) != len(self.upper):
+            raise ValueError("lower and upper must have the same number of values")
+        if any(u <= lo for lo, u in zip(self.lower, self.upper)):
+            raise ValueError("upper must exceed lower on every axis")
+
+
+@dataclass(frozen=True)
+class KernelOptions:
+    """The smoothing kernel."""
+
+    name: str = option("wendland_c2", doc="smoothing kernel", choices=kernels.names())
+    h_over_dx: float = option(1.3, doc="smoothing length over particle spacing", gt=0.0)
+
+
+@dataclass(frozen=True)
+class Box:
+    """An axis-aligned box."""
+
+    lower: tuple[float, ...] = option(doc="lower corner", unit="m")
+    upper: tuple[float, ...] = option(doc="upper corner", unit="m")
+
+
+@dataclass(frozen=True)
+class FluidOptions:
+    """The fluid particles: boxes filled on the lattice of spacing dx, or a file."""
+
+    boxes: tuple[Box, ...] = option((), doc="boxes filled with fluid particles")
+    file: str | None = option(None, doc="particle file (.csv, .npz or .h5 snapshot) "
+                                        "instead of boxes; relative to the scene file")
+    initial: Literal["rest", "uniform", "hydrostatic", "taylor_green"] = option(
+        "rest", doc="initial state: at rest, uniform velocity, hydrostatic pressure under "
+                    "gravity (free surface at the top of the fluid), or the Taylor-Green vortex")
+    velocity: tuple[float, ...] = option((), doc="velocity of the 'uniform' initial state",
+                                         unit="m/s")
+    amplitude: float = option(1.0, doc="velocity amplitude U of the 'taylor_green' state",
+                              unit="m/s", gt=0.0)
+
+
+@dataclass(frozen=True)
+class WallBlock:
+    """Layers of wall particles outside some faces of a box, all with one velocity."""
+
+    lower: tuple[float, ...] = option(doc="lower corner of the box the walls enclose", unit="m")
+    upper: tuple[float, ...] = option(doc="upper corner of the box the walls enclose", unit="m")
+    sides: tuple[str, ...] = option(doc="faces that carry walls: -x, +x, -y, +y, -z, +z")
+    velocity: tuple[float, ...] = option((), doc="prescribed wall velocity (default at rest)",
+                                         unit="m/s")
+    layers: int | None = option(None, doc="particle layers (default: enough to fill "
+                                          "the kernel support)", ge=1)
+
+
+@dataclass(frozen=True)
+class WallOptions:
+    """Wall (dummy) particles."""
+
+    blocks: tuple[WallBlock, ...] = option(doc="wall blocks")
+
+
+@dataclass(frozen=True)
+class TimeOptions:
+    """Time stepping."""
+
+    t_end: float = option(doc="end time (reached exactly)", unit="s", gt=0.0)
+    dt: float | None = option(None, doc="fixed time step (default: adaptive)", unit="s", gt=0.0)
+    cfl: float = option(0.25, doc="acoustic CFL number: dt <= cfl h / max(c + |v|)", gt=0.0)
+    force_factor: float = option(0.25, doc="force bound: dt <= f sqrt(h / max|a|)", gt=0.0)
+    viscous_factor: float = option(0.125, doc="viscous bound: dt <= f h^2 / nu", gt=0.0)
+
+
+@dataclass(frozen=True)
+class IntegratorOptions:
+    """Time integrator."""
+
+    scheme: Literal["kdk", "pc"] = option(
+        "kdk", doc="kick-drift-kick leapfrog (kdk) or predictor-corrector (pc)")
+
+
+@dataclass(frozen=True)
+class OutputOptions:
+    """Snapshots."""
+
+    interval: float | None = option(None, doc="simulated time between snapshots "
+                                              "(default: first and last only)", unit="s", gt=0.0)
+    fields: tuple[str, ...] = option(("id", "x", "v", "rho", "p"),
+                                     doc="fields written to snapshots")
+    compression: bool = option(False, doc="gzip-compress snapshot datasets")
+
+
+@dataclass(frozen=True)
+class HealthOptions:
+    """The always-on health monitor: the run stops with a report when a check fails."""
+
+    density_min: float = option(0.5, doc="lowest density allowed, relative to rho0", gt=0.0)
+    density_max: float = option(2.0, doc="highest density allowed, relative to rho0", gt=1.0)
+    neighbours_growth: float = option(
+        6.0, doc="largest neighbour count allowed, relative to the initial mean", gt=1.0)
+    neighbours_collapse: float = option(
+        0.1, doc="lowest mean neighbour count allowed, relative to the initial mean", ge=0.0,
+        lt=1.0)
+    dt_min: float = option(1e-12, doc="smallest time step allowed", unit="s", gt=0.0)
+    dt_drop: float = option(100.0, doc="largest fall of dt within dt_window steps", gt=1.0)
+    dt_window: int = option(10, doc="steps over which dt_drop is measured", ge=1)
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A complete scene."""
+
+    name: str = option(doc="scene name (used in output and the run card)")
+    dimension: int = option(doc="spatial dimension", choices=(1, 2, 3))
+    dx: float = option(doc="particle spacing", unit="m", gt=0.0)
+    domain: Domain = option(doc="the computational box")
+    fluid: FluidOptions = option(doc="fluid particles")
+    physics: dict[str, object] = option(doc="terms, as [physics.<family>.<variant>] tables")
+    time: TimeOptions = option(doc="time stepping")
+    kernel: KernelOptions = option(KernelOptions(), doc="smoothing kernel")
+    wall: WallOptions | None = option(None, doc="wall particles")
+    integrator: IntegratorOptions = option(IntegratorOptions(), doc="time integrator")
+    output: OutputOptions = option(OutputOptions(), doc="snapshots")
+    health: HealthOptions = option(HealthOptions(), doc="health monitor")
+    reference: str | None = option(None, doc="reference solution the run is compared with",
+                                   choices=REFERENCES)
+
+    def __post_init__(self):
+        d = self.dimension
+        for what, values in [("domain.lower", self.domain.lower),
+                             ("domain.upper", self.domain.upper)]:
+            if len(values) != d:
+                raise ValueError(f"{what} has {len(values)} values; the scene is {d}-D")
+        if any(not 0 <= a < d for a in self.domain.periodic):
+            raise ValueError(f"domain.periodic axes must lie in 0..{d - 1}")
+        if self.fluid.velocity and len(self.fluid.velocity) != d:
+            raise ValueError(f"fluid.velocity needs {d} values")
+        if not self.fluid.boxes and self.fluid.file is None:
+            raise ValueError("fluid needs boxes or a file")
+
+
+@dataclass(frozen=True)
+class TermChoice:
+    """One term named by a scene, with its checked parameters."""
+
+    family: str
+    variant: str
+    params: object
+
+    @property
+    def key(self):
+        return f"{self.family}.{self.variant}"
+
+
+def _physics(table, source):
+    """The scene's terms, in pipeline order, and every problem found."""
+    problems, chosen = [], []
+    if not isinstance(table, dict):
+        return [], [Problem(source, "physics", "expected a table of term families")]
+    for family, variants in table.items():
+        where = f"physics.{family}"
+        if family not in registry.TERMS:
+            problems.append(Problem(source, where, f"unknown term family {family!r}; "
+                                                   f"{registry.suggest(family, registry.TERMS)}"))
+            continue
+        if not isinstance(variants, dict) or len(variants) != 1:
+            problems.append(Problem(source, where, "expected exactly one variant table, one of "
+                                    + ", ".join(registry.TERMS[family])))
+            continue
+        (variant, values), = variants.items()
+        if variant not in registry.TERMS[family]:
+            problems.append(Problem(source, f"{where}.{variant}", f"unknown {family} term "
+                                    f"{variant!r}; {registry.suggest(variant, registry.TERMS[family])}"))
+            continue
+        term = registry.load_term(family, variant)
+        try:
+            params = config.parse(term.params, values if isinstance(values, dict) else {},
+                                  source=source, prefix=f"{where}.{variant}")
+        except ConfigError as err:
+            problems.extend(err.problems)
+            continue
+        chosen.append(TermChoice(family, variant, params))
+    for family in registry.REQUIRED_FAMILIES:
+        if not any(c.family == family for c in chosen) and family not in table:
+            problems.append(Problem(source, f"physics.{family}",
+                                    "required term family is missing; choose one of "
+                                    + ", ".join(registry.TERMS[family])))
+    chosen.sort(key=lambda c: registry.FAMILY_ORDER.index(c.family))
+    return tuple(chosen), problems
+
+
+def _consistency(scene, terms, source):
+    """Checks that need the scene and its terms together."""
+    problems = []
+    keys = {t.key for t in terms}
+    families = {t.family for t in terms}
+    if scene.wall is not None and "boundary" not in families:
+        problems.append(Problem(source, "physics.boundary",
+                                "the scene has walls but names no boundary term"))
+    if scene.wall is None and "boundary" in families:
+        problems.append(Problem(source, "wall", "a boundary term is named but there are no walls"))
+    if scene.fluid.initial == "hydrostatic" and "body_force" not in families:
+        problems.append(Problem(source, "fluid.initial", "'hydrostatic' needs a body force"))
+    if "density_diffusion" in families and "density.continuity" not in keys:
+        problems.append(Problem(source, "physics.density_diffusion",
+                                "density diffusion needs density.continuity"))
+    for t in terms:
+        g = getattr(t.params, "g", None)
+        if g is not None and len(g) != scene.dimension:
+            problems.append(Problem(source, f"physics.{t.key}.g",
+                                    f"expected {scene.dimension} values, got {len(g)}"))
+    for k, block in enumerate(scene.wall.blocks if scene.wall else ()):
+        for what in ("lower", "upper"):
+            if len(getattr(block, what)) != scene.dimension:
+                problems.append(Problem(source, f"wall.blocks[{k}].{what}",
+                                        f"expected {scene.dimension} values"))
+        if block.velocity and len(block.velocity) != scene.dimension:
+            problems.append(Problem(source, f"wall.blocks[{k}].velocity",
+                                    f"expected {scene.dimension} values"))
+    for k, box in enumerate(scene.fluid.boxes):
+        for what in ("lower", "upper"):
+            if len(getattr(box, what)) != scene.dimension:
+                problems.append(Problem(source, f"fluid.boxes[{k}].{what}",
+                                        f"expected {scene.dimension} values"))
+    if scene.time.dt is not None and not math.isfinite(scene.time.dt):
+        problems.append(Problem(source, "time.dt", "must be finite"))
+    return problems
+
+
+def parse_scene(data, *, source="<scene>"):
+    """(Scene, terms) from a plain mapping; ConfigError listing every problem."""
+    problems = []
+    scene = None
+    try:
+        scene = config.parse(Scene, data, source=source)
+    except ConfigError as err:
+        problems.extend(err.problems)
+    terms, physics_problems = _physics(data.get("physics", {}), source)
+    problems.extend(p for p in physics_problems if p not in problems)
+    if scene is not None and not problems:
+        problems.extend(_consistency(scene, terms, source))
+    if problems:
+        raise ConfigError(problems)
+    return scene, terms
+
+
+def load_scene(path, *, overrides=()):
+    """Read, override (``--set``) and check the scene file ``path``."""
+    return parse_scene(config.read(path, overrides=overrides), source=str(path))
