@@ -74,8 +74,12 @@ class Solver:
         self.radius = self.plan.support * self.h
         self.upper = upper
 
-    def rates(self, state):
-        """Sort into cells (reordering the particles) and run every stage."""
+    def rates(self, state, after_density=None):
+        """Sort into cells (reordering the particles) and run every stage.
+
+        ``after_density`` runs between the density stage and the equation of
+        state (the leapfrog advances an evolved density there).
+        """
         p = state.particles
         with self.timers.phase("neighbour_search"):
             self.grid = make_grid(p["x"], self.radius, self.lower, self.upper,
@@ -85,16 +89,28 @@ class Solver:
             kind = p["kind"]
             state.fluid = np.flatnonzero(kind == FLUID)
             state.wall = np.flatnonzero(kind != FLUID)
-        arrays = [p[f] for f in self.plan.fields]
         for stage in self.plan.stages:
-            targets = state.fluid if stage.targets == "fluid" else state.wall
-            fn = getattr(self.module, stage.slot)
-            with self.timers.phase(stage.slot):
-                if stage.neighbours is None:
-                    fn(targets, self.constants, *arrays)
-                else:
-                    fn(targets, p["x"], self.grid, self.cells.cell_start, self.h,
-                       self.constants, *arrays)
+            self._run_stage(state, stage)
+            if stage.slot == "density" and after_density is not None:
+                after_density()
+
+    def density_rate(self, state):
+        """The density stage alone, on the current cell list and particle order."""
+        for stage in self.plan.stages:
+            if stage.slot == "density":
+                self._run_stage(state, stage)
+
+    def _run_stage(self, state, stage):
+        p = state.particles
+        arrays = [p[f] for f in self.plan.fields]
+        targets = state.fluid if stage.targets == "fluid" else state.wall
+        fn = getattr(self.module, stage.slot)
+        with self.timers.phase(stage.slot):
+            if stage.neighbours is None:
+                fn(targets, self.constants, *arrays)
+            else:
+                fn(targets, p["x"], self.grid, self.cells.cell_start, self.h,
+                   self.constants, *arrays)
 
     def wrap(self, state):
         if self.plan.periodic:
@@ -165,7 +181,7 @@ def run(scene, terms, out_dir, *, max_steps=None, quiet=False, scene_dir=Path(".
             dt, limiter = solver.time_step(state, terms)
             dt = min(dt, t_end - state.t)
             with timers.phase("integration"):
-                step_fn(state, lambda: solver.rates(state), dt, lambda: solver.wrap(state))
+                step_fn(state, solver, dt)
             state.t += dt
             state.step += 1
             state.dt = dt

@@ -48,6 +48,7 @@ _TABLE = [
     Field("v0", True, "float64", "m/s", "velocity at the start of the step (predictor-corrector)"),
     Field("rho0", False, "float64", "kg/m^3", "density at the start of the step (predictor-corrector)"),
     Field("x0", True, "float64", "m", "position at the start of the step (predictor-corrector)"),
+    Field("drho0", False, "float64", "kg/m^3/s", "density rate at the start of the step (leapfrog)"),
 ]
 FIELDS = {f.name: f for f in _TABLE}
 

@@ -109,6 +109,8 @@ def make_plan(scene, terms):
         evolved += [f for f in term.evolves if f not in evolved]
     if scene.integrator.scheme == "pc":
         fields.update(f"{f}0" for f in evolved)
+    elif "rho" in evolved:
+        fields.add("drho0")
 
     stages = []
     for slot, (targets, neighbours) in SLOT_TARGETS.items():

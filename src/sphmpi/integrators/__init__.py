@@ -1,8 +1,9 @@
 """Time integrators over a Plan's evolved fields: ``kdk`` and ``pc``.
 
-An integrator advances the fluid particles by one step given ``rates()``, a
-callable that recomputes the accelerations and density rates of the current
-state (cell list, stages); it never sees physics or MPI.
+An integrator advances the fluid particles by one step through a solver's
+``rates(state, after_density=None)`` (cell list and every stage),
+``density_rate(state)`` (the density stage alone, on the current cell list) and
+``wrap(state)``; it never sees physics or MPI.
 """
 from __future__ import annotations
 

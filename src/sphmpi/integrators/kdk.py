@@ -1,25 +1,36 @@
-"""Kick-drift-kick leapfrog (velocity Verlet), symplectic and second order.
+"""Kick-drift-kick leapfrog (velocity Verlet), symplectic in (x, v) and second order.
 
-v^{n+1/2} = v^n + dt/2 a^n, rho likewise; x^{n+1} = x^n + dt v^{n+1/2};
-rates at (x^{n+1}, v^{n+1/2}, rho^{n+1/2}); v^{n+1} = v^{n+1/2} + dt/2 a^{n+1}.
-(Monaghan 2005, Rep. Prog. Phys. 68, 1703, section 8; velocity-dependent forces
-are evaluated with the half-step velocity.)
+v^{n+1/2} = v^n + dt/2 a^n; x^{n+1} = x^n + dt v^{n+1/2}; rates at x^{n+1};
+v^{n+1} = v^{n+1/2} + dt/2 a^{n+1} (Monaghan 2005, Rep. Prog. Phys. 68, 1703,
+section 8; velocity-dependent forces see the half-step velocity).
+
+An evolved density drifts with the positions.  Its rate depends on x and v, so
+it is taken at the half-step velocity at both ends of the drift and averaged:
+rho^{n+1} = rho^n + dt/2 (drho(x^n, v^{n+1/2}) + drho(x^{n+1}, v^{n+1/2})), the
+second rate being evaluated before the equation of state, so the pressure at
+x^{n+1} comes from rho^{n+1}.  A density that lags half a step (rho^{n+1/2} with
+x^{n+1}) feeds energy into acoustic modes and blows up free-surface flows.
 """
 from __future__ import annotations
 
 from .updates import axpy
 
 
-def step(state, rates, dt, wrap):
-    """Advance ``state`` (a :class:`~sphmpi.driver.State`) by dt; rates() refreshes a."""
+def step(state, solver, dt):
+    """Advance ``state`` (a :class:`~sphmpi.driver.State`) by dt with ``solver``'s rates."""
     p, idx = state.particles, state.fluid
+    density = "drho" in state.evolved_rates
     axpy(idx, p["v"], 1.0, p["a"], 0.5 * dt)
-    if "drho" in state.evolved_rates:
-        axpy(idx, p["rho"], 1.0, p["drho"], 0.5 * dt)
+    if density:
+        solver.density_rate(state)          # at x^n, v^{n+1/2}
+        axpy(idx, p["drho0"], 0.0, p["drho"], 1.0)
     axpy(idx, p["x"], 1.0, p["v"], dt)
-    wrap()
-    rates()
-    idx = state.fluid  # rates() may reorder the particles
-    axpy(idx, p["v"], 1.0, p["a"], 0.5 * dt)
-    if "drho" in state.evolved_rates:
-        axpy(idx, p["rho"], 1.0, p["drho"], 0.5 * dt)
+    solver.wrap(state)
+
+    def advance_density():
+        i = state.fluid
+        axpy(i, p["rho"], 1.0, p["drho0"], 0.5 * dt)
+        axpy(i, p["rho"], 1.0, p["drho"], 0.5 * dt)
+
+    solver.rates(state, after_density=advance_density if density else None)
+    axpy(state.fluid, p["v"], 1.0, p["a"], 0.5 * dt)

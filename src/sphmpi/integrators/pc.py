@@ -9,8 +9,8 @@ from __future__ import annotations
 from .updates import axpy, copy
 
 
-def step(state, rates, dt, wrap):
-    """Advance ``state`` by dt; rates() refreshes a (and drho) at the predicted state."""
+def step(state, solver, dt):
+    """Advance ``state`` by dt with ``solver``'s rates at the predicted state."""
     p, idx = state.particles, state.fluid
     evolved = [("v", "a"), ("x", "v")] + [("rho", "drho")] * ("drho" in state.evolved_rates)
     for field, _ in evolved:
@@ -18,8 +18,8 @@ def step(state, rates, dt, wrap):
     # predictor: y* = y^n + dt/2 rate^n (x with v^n)
     for field, rate in evolved:
         axpy(idx, p[field], 1.0, p[rate + "0"] if field == "x" else p[rate], 0.5 * dt)
-    wrap()
-    rates()
+    solver.wrap(state)
+    solver.rates(state)
     idx = state.fluid
     # corrector: y^{n+1/2} = y^n + dt/2 rate^{n+1/2}; x uses the corrected v
     for field, rate in evolved:
@@ -28,4 +28,4 @@ def step(state, rates, dt, wrap):
     # y^{n+1} = 2 y^{n+1/2} - y^n
     for field, _ in evolved:
         axpy(idx, p[field], 2.0, p[field + "0"], -1.0)
-    wrap()
+    solver.wrap(state)

@@ -4,14 +4,16 @@ A term is pure data.  The solver pipeline (:mod:`sphmpi.codegen.solver`) has fix
 *slots*, each one gather sweep over a set of targets:
 
 ``density``
-    fluid targets, all neighbours: summation density.
+    fluid targets, all neighbours: summation density, or the density rate
+    (continuity, diffusion); it runs before the equation of state, so that an
+    integrator can advance the density between the two (see ``integrators.kdk``).
 ``eos``
     fluid targets, no neighbours: pressure and sound speed (a per-particle map;
     only ``final`` lines, which address the arrays directly, e.g. ``p[i]``).
 ``wall``
     wall targets, fluid neighbours: wall pressure and velocity (Adami 2012).
 ``forces``
-    fluid targets, all neighbours: accelerations and density rates.
+    fluid targets, all neighbours: accelerations.
 
 A term fills the slots it needs with :class:`Snippet` source lines; a slot with no
 snippet is not generated.  In a snippet, ``name_i`` and ``name_j`` are the

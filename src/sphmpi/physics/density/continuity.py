@@ -23,7 +23,7 @@ TERM = Term(
     fields=("rho", "drho", "v"),
     evolves=("rho",),
     slots={
-        "forces": Snippet(
+        "density": Snippet(
             writes=("drho",), reads_i=("rho", "v"), reads_j=("m", "rho", "v"),
             pair="""
                 vdx = 0.0

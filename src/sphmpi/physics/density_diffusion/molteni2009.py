@@ -29,7 +29,7 @@ TERM = Term(
     fields=("drho",),
     constants=_constants,
     slots={
-        "forces": Snippet(
+        "density": Snippet(
             writes=("drho",), reads_i=("rho",), reads_j=("m", "rho", "kind"),
             pair="""
                 if kind_j == 0:

@@ -2,7 +2,8 @@
 
 The first-order expansion of any barotropic law about rho0 (e.g. Morris, Fox &
 Zhu 1997, J. Comput. Phys. 136, 214, eq. 5, with a reference density).  On wall
-particles the inverse rho = rho0 + (p - p_b) / c0^2 gives the density.
+particles the inverse rho = rho0 + (p - p_b) / c0^2 gives the density; the wall
+particle keeps its volume dx^d, so its mass follows that density.
 """
 from __future__ import annotations
 
@@ -20,7 +21,8 @@ class Params:
 
 
 def _constants(p, ctx):
-    return {"rho0": p.rho0, "c0": p.c0, "c02": p.c0 ** 2, "pb": p.background_pressure}
+    return {"rho0": p.rho0, "c0": p.c0, "c02": p.c0 ** 2, "pb": p.background_pressure,
+            "volume": ctx.dx ** ctx.dim}
 
 
 TERM = Term(
@@ -37,6 +39,7 @@ TERM = Term(
             """),
         "wall": Snippet(final="""
             rho[i] = eos_rho0 + (p[i] - eos_pb) / eos_c02
+            m[i] = rho[i] * eos_volume
             cs[i] = eos_c0
             """),
     },

@@ -4,7 +4,8 @@ Monaghan (1994), J. Comput. Phys. 110, 399, eq. (3.2) (Batchelor 1967 form); the
 background pressure p_b is the optional constant of Adami, Hu & Adams (2013).
 The sound speed is c = c0 (rho / rho0)^((gamma - 1) / 2).  On wall particles the
 inverse, rho = rho0 ((p - p_b) / B + 1)^(1 / gamma), gives the density from the
-extrapolated wall pressure (Adami, Hu & Adams 2012, eq. 28).
+extrapolated wall pressure (Adami, Hu & Adams 2012, eq. 28); the wall particle
+keeps its volume dx^d, so its mass follows that density.
 """
 from __future__ import annotations
 
@@ -24,7 +25,8 @@ class Params:
 
 def _constants(p, ctx):
     return {"rho0": p.rho0, "inv_rho0": 1.0 / p.rho0, "c0": p.c0, "gamma": p.gamma,
-            "B": p.rho0 * p.c0 ** 2 / p.gamma, "pb": p.background_pressure}
+            "B": p.rho0 * p.c0 ** 2 / p.gamma, "pb": p.background_pressure,
+            "volume": ctx.dx ** ctx.dim}
 
 
 TERM = Term(
@@ -43,6 +45,7 @@ TERM = Term(
         "wall": Snippet(final="""
             ratio = ((p[i] - eos_pb) / eos_B + 1.0) ** (1.0 / eos_gamma)
             rho[i] = eos_rho0 * ratio
+            m[i] = rho[i] * eos_volume
             cs[i] = eos_c0 * ratio ** (0.5 * (eos_gamma - 1.0))
             """),
     },
