@@ -28,8 +28,7 @@ TERM = Term(
             pair="""
                 vdx = 0.0
                 vdx += (v_i{d} - v_j{d}) * dx{d}
-                acc_drho += m_j / rho_j * vdx * fac_ij
-                """,
-            final="acc_drho *= rho_i"),
+                acc_drho += rho_i * m_j / rho_j * vdx * fac_ij
+                """),
     },
 )

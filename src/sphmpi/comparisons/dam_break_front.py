@@ -1,0 +1,80 @@
+"""Dam break (H = 2a): surge front Z(T) against Martin & Moyce (1952) and Koshizuka & Oka (1996).
+
+The front is the largest x of the fluid particles, measured from the column's
+left face, plus dx/2 (the particle's half spacing), over the column width a:
+Z = (x_front - x_left) / a, at T = t sqrt(2 g / a) (the scaling of the data).
+For every measured point with T <= ``T_MAX`` the SPH front is interpolated in
+time; errors are (Z_sph - Z_exp) / Z_exp per data set, and the envelope check
+counts the points where Z_sph lies outside [min, max] of all experiments at
+that T (with the nearest experimental points within 0.15 in T), reporting the
+largest distance outside.  The two experiments differ by up to ~9 % (see
+``shared/reference``), so being inside their envelope is the target.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..diagnostics.norms import error_norms, interpolate_reference
+from ..reference.experiments import load
+
+T_MAX = 3.0
+_WINDOW = 0.15
+
+
+class Comparison:
+    def __init__(self, scene, terms):
+        g = next((t.params.g for t in terms if t.key == "body_force.gravity"), None)
+        if g is None or not scene.fluid.boxes:
+            raise ValueError("the dam-break comparison needs gravity and a fluid box")
+        box = scene.fluid.boxes[0]
+        self.left = box.lower[0]
+        self.a = box.upper[0] - box.lower[0]
+        self.half = 0.5 * scene.dx
+        self.scale = math.sqrt(2.0 * float(np.linalg.norm(g)) / self.a)
+        self.T, self.Z = [0.0], [1.0]
+
+    def observe(self, t, particles, fluid):
+        front = particles["x"][fluid, 0].max() + self.half
+        self.T.append(t * self.scale)
+        self.Z.append((front - self.left) / self.a)
+
+    def _experiments(self):
+        mm = load("martin_moyce_front").columns
+        ko = load("koshizuka_oka_front").columns
+        sets = {f"martin_moyce_a{a:g}in": (mm["T"][mm["case_a_inch"] == a],
+                                          mm["Z"][mm["case_a_inch"] == a])
+                for a in np.unique(mm["case_a_inch"])}
+        series = ko.get("series")
+        ko_exp = series == 0 if series is not None else slice(None)
+        sets["koshizuka_oka_experiment"] = (ko["T"][ko_exp], ko["Z"][ko_exp])
+        return sets
+
+    def errors(self, t, particles, fluid):
+        T, Z = np.asarray(self.T), np.asarray(self.Z)
+        out = {"reference": "Martin & Moyce 1952, Koshizuka & Oka 1996 (front Z(T), T <= 3)"}
+        all_T, all_Z = [], []
+        for name, (te, ze) in self._experiments().items():
+            keep = (te <= min(T_MAX, T.max())) & (te > 0)
+            if not keep.any():
+                continue
+            sph = interpolate_reference(T, Z, te[keep])
+            relative = (sph - ze[keep]) / ze[keep]
+            out[f"front_{name}"] = error_norms(relative, np.zeros_like(relative))
+            all_T.append(te[keep])
+            all_Z.append(ze[keep])
+        te, ze = np.concatenate(all_T), np.concatenate(all_Z)
+        sph = interpolate_reference(T, Z, te)
+        outside, worst = 0, 0.0
+        for k, tk in enumerate(te):
+            near = np.abs(te - tk) <= _WINDOW
+            lo, hi = ze[near].min(), ze[near].max()
+            miss = max(lo - sph[k], sph[k] - hi, 0.0)
+            outside += miss > 0.0
+            worst = max(worst, miss / ze[k])
+        out["front_envelope"] = {"points": int(len(te)), "outside": int(outside),
+                                 "largest_relative_miss": float(worst)}
+        out["front_series"] = {"T": T[:: max(1, len(T) // 200)].tolist(),
+                               "Z": Z[:: max(1, len(Z) // 200)].tolist()}
+        return out
