@@ -64,10 +64,9 @@ def _run(args):
 
 
 def _docs(args):
-    from sphmpi.config import document
-    from sphmpi.scene import Scene
+    from sphmpi.scene import document_scene
 
-    print(document(Scene, title="Scene file reference"))
+    print(document_scene())
     return 0
 
 

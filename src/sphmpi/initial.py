@@ -28,8 +28,9 @@ def _fluid(scene, scene_dir):
     d = scene.dimension
     if scene.fluid.file is not None:
         path = Path(scene.fluid.file)
-        loaded = geometry.load_particles(path if path.is_absolute() else scene_dir / path,
-                                         dim=d, set_name="fluid")
+        path = path if path.is_absolute() else scene_dir / path
+        loaded = geometry.load_particles(path, dim=d,
+                                         set_name="fluid" if path.suffix == ".h5" else None)
         return loaded["x"], loaded
     boxes = [geometry.fill_box(b.lower, b.upper, scene.dx) for b in scene.fluid.boxes]
     return np.concatenate(boxes) if boxes else np.zeros((0, d)), {}
@@ -99,6 +100,7 @@ def make_particles(scene, terms, plan, *, scene_dir=Path(".")):
     p["m"][nf:] = rho0 * volume
     if "p" in p:
         p["p"][:nf] = pressure + eos.params.background_pressure
-    if "v_hat" in p:
-        p["v_hat"][:] = p["v"]
+    for same in ("v_hat", "v_adv"):
+        if same in p:
+            p[same][:] = p["v"]
     return p

@@ -22,6 +22,7 @@ TERMS = {
     "pressure": ("symmetric",),
     "viscosity": ("monaghan1992", "morris1997"),
     "body_force": ("gravity",),
+    "transport": ("adami2013",),
 }
 FAMILY_ORDER = tuple(TERMS)
 

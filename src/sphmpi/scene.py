@@ -14,7 +14,7 @@ from typing import Literal
 from . import config, kernels, registry
 from .config import ConfigError, Problem, option
 
-__all__ = ["Scene", "TermChoice", "load_scene", "parse_scene", "REFERENCES"]
+__all__ = ["Scene", "TermChoice", "load_scene", "parse_scene", "document_scene", "REFERENCES"]
 
 #: Comparisons a scene may name as its reference (see :mod:`sphmpi.comparisons`).
 REFERENCES = ("hydrostatic", "dam_break_front", "poiseuille", "couette", "taylor_green",
@@ -229,6 +229,9 @@ def _consistency(scene, terms, source):
         problems.append(Problem(source, "wall", "a boundary term is named but there are no walls"))
     if scene.fluid.initial == "hydrostatic" and "body_force" not in families:
         problems.append(Problem(source, "fluid.initial", "'hydrostatic' needs a body force"))
+    if "transport" in families and scene.integrator.scheme != "kdk":
+        problems.append(Problem(source, "integrator.scheme",
+                                "the transport velocity needs the kdk integrator"))
     if "density_diffusion" in families and "density.continuity" not in keys:
         problems.append(Problem(source, "physics.density_diffusion",
                                 "density diffusion needs density.continuity"))
@@ -275,3 +278,16 @@ def parse_scene(data, *, source="<scene>"):
 def load_scene(path, *, overrides=()):
     """Read, override (``--set``) and check the scene file ``path``."""
     return parse_scene(config.read(path, overrides=overrides), source=str(path))
+
+
+def document_scene():
+    """Markdown reference of every scene key and every term's parameters."""
+    parts = [config.document(Scene, title="Scene file reference"),
+             "# Physics terms\n\nEach term is a table `[physics.<family>.<variant>]` holding "
+             "the parameters below; a family takes one variant.\n"]
+    for family, variants in registry.TERMS.items():
+        for variant in variants:
+            term = registry.load_term(family, variant)
+            doc = config.document(term.params, title=f"`physics.{family}.{variant}`")
+            parts.append(doc.replace("\n", f"\n\nReference: {term.reference}.\n", 1))
+    return "\n".join(parts)

@@ -10,10 +10,13 @@ rho^{n+1} = rho^n + dt/2 (drho(x^n, v^{n+1/2}) + drho(x^{n+1}, v^{n+1/2})), the
 second rate being evaluated before the equation of state, so the pressure at
 x^{n+1} comes from rho^{n+1}.  A density that lags half a step (rho^{n+1/2} with
 x^{n+1}) feeds energy into acoustic modes and blows up free-surface flows.
+
+With a transport velocity (Adami, Hu & Adams 2013, section 2.5) the drift uses
+v_adv^{n+1/2} = v^{n+1/2} + dt/2 a_bg^n instead of v^{n+1/2}.
 """
 from __future__ import annotations
 
-from .updates import axpy
+from .updates import axpy, copy
 
 
 def step(state, solver, dt):
@@ -24,7 +27,12 @@ def step(state, solver, dt):
     if density:
         solver.density_rate(state)          # at x^n, v^{n+1/2}
         axpy(idx, p["drho0"], 0.0, p["drho"], 1.0)
-    axpy(idx, p["x"], 1.0, p["v"], dt)
+    drift = p["v"]
+    if "v_adv" in p:
+        copy(idx, p["v_adv"], p["v"])
+        axpy(idx, p["v_adv"], 1.0, p["a_bg"], 0.5 * dt)
+        drift = p["v_adv"]
+    axpy(idx, p["x"], 1.0, drift, dt)
     solver.wrap(state)
 
     def advance_density():

@@ -1,0 +1,157 @@
+"""Lid-driven cavity: centreline velocities against Ghia, Ghia & Shin (1982).
+
+The cavity is read from the wall blocks: x0 and x1 are the ``-x`` and ``+x``
+faces, y0 the ``-y`` face and y1 the ``+y`` face (the lid) of the blocks that
+carry them; the cavity must be square (side L).  The block carrying ``+y``
+moves at (U, 0) with U > 0, all others are at rest; nu is that of
+``viscosity.morris1997``.  Re = U L / nu selects the data set: Re = 100
+(``ghia_re100_u``, ``ghia_re100_v``) or Re = 1000 (``ghia_re1000_*``),
+within 1 %; any other Re raises ValueError, as does a scene that is not such
+a cavity.
+
+At the final time, the SPH velocity is taken at the tabulated points by a
+Shepard interpolation over the fluid particles (:class:`sphmpi.interpolation.Cloud`,
+the scene's kernel and h, volumes m / rho); the points on the walls (where the
+table only restates the boundary condition) are left out.  Quantities, as
+unweighted L1, L2 and Linf over the points, divided by the lid speed U:
+
+``u_vertical_centreline``
+    u(x0 + L/2, y0 + s L) - U u_Ghia(s), at the table's interior s.
+``v_horizontal_centreline``
+    v(x0 + s L, y0 + L/2) - U v_Ghia(s), likewise.
+``steadiness``
+    ``kinetic_energy_change``: (K(t) - K(0.8 t)) / K(t) of the fluid's kinetic
+    energy K (from the values seen by ``observe``), near 0 once the flow is steady.
+
+The interpolant averages over the fluid side only, so within a kernel support
+of a wall (the first points near the lid, 1 - s <= 0.05) it is biased
+towards the interior values.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..diagnostics.norms import error_norms
+from ..interpolation import Cloud
+from ..reference.experiments import load
+
+__all__ = ["Comparison", "DATA_SETS"]
+
+#: Reynolds number -> (u data set, v data set).
+DATA_SETS = {100.0: ("ghia_re100_u", "ghia_re100_v"), 1000.0: ("ghia_re1000_u", "ghia_re1000_v")}
+_RE_TOLERANCE = 0.01
+_STEADY_WINDOW = 0.2  # share of the run over which the kinetic-energy change is measured
+
+
+def _face(blocks, side, axis, upper):
+    """Position of the face ``side`` shared by the blocks carrying it."""
+    faces = {(b.upper if upper else b.lower)[axis] for b in blocks if side in b.sides}
+    if len(faces) != 1:
+        found = "no wall block" if not faces else f"wall blocks at {sorted(faces)}"
+        raise ValueError(f"the cavity_ghia comparison needs one {side} wall; found {found}")
+    return float(faces.pop())
+
+
+class Comparison:
+    """Ghia cavity comparison of one scene (see the module docstring)."""
+
+    def __init__(self, scene, terms):
+        if scene.dimension != 2:
+            raise ValueError("the cavity_ghia comparison needs a 2-D scene")
+        if scene.wall is None:
+            raise ValueError("the cavity_ghia comparison needs walls on all four sides")
+        blocks = scene.wall.blocks
+        self.lower = np.array([_face(blocks, "-x", 0, False), _face(blocks, "-y", 1, False)])
+        upper = np.array([_face(blocks, "+x", 0, True), _face(blocks, "+y", 1, True)])
+        self.side = float(upper[0] - self.lower[0])
+        if not (self.side > 0.0 and abs(upper[1] - self.lower[1] - self.side)
+                <= 1e-9 * self.side):
+            raise ValueError(f"the cavity_ghia comparison needs a square cavity; the walls "
+                             f"enclose {self.lower.tolist()}..{upper.tolist()}")
+        self.lid = self._lid_speed(blocks, scene.dimension)
+        nu = next((t.params.nu for t in terms if t.key == "viscosity.morris1997"), None)
+        if nu is None:
+            raise ValueError("the cavity_ghia comparison needs the laminar viscosity "
+                             "[physics.viscosity.morris1997]")
+        self.Re = self.lid * self.side / nu
+        match = [re for re in DATA_SETS if abs(self.Re / re - 1.0) <= _RE_TOLERANCE]
+        if not match:
+            raise ValueError(f"the cavity_ghia comparison has data for Re = "
+                             f"{', '.join(f'{re:g}' for re in DATA_SETS)}; the scene has "
+                             f"Re = U L / nu = {self.Re:.6g}")
+        self.data = DATA_SETS[match[0]]
+        self.kernel = scene.kernel.name
+        self.h = scene.kernel.h_over_dx * scene.dx
+        self.domain = (scene.domain.lower, scene.domain.upper)
+        self.times, self.energies = [], []
+
+    @staticmethod
+    def _lid_speed(blocks, dim):
+        lid_speed = None
+        for b in blocks:
+            v = tuple(b.velocity or (0.0,) * dim)
+            if "+y" in b.sides:
+                if set(b.sides) != {"+y"} or v[0] <= 0.0 or any(c != 0.0 for c in v[1:]):
+                    raise ValueError(f"the cavity_ghia comparison needs the lid as a wall "
+                                     f"block of side '+y' alone moving at (U, 0), U > 0; "
+                                     f"found sides {list(b.sides)}, velocity {list(v)}")
+                if lid_speed not in (None, v[0]):
+                    raise ValueError("the cavity_ghia comparison needs one lid speed")
+                lid_speed = v[0]
+            elif any(c != 0.0 for c in v):
+                raise ValueError(f"the cavity_ghia comparison needs the walls other than the "
+                                 f"lid at rest; a block of sides {list(b.sides)} moves at "
+                                 f"{list(v)}")
+        return float(lid_speed)
+
+    def observe(self, t, particles, fluid):
+        v = particles["v"][fluid]
+        self.times.append(t)
+        self.energies.append(0.5 * float(np.sum(particles["m"][fluid] * np.sum(v * v, axis=1))))
+
+    def points(self):
+        """Reference points (scene coordinates) and scaled Ghia values, per centreline.
+
+        Returns
+        -------
+        dict
+            quantity -> (points of shape (k, 2), reference velocity component
+            of shape (k,) in m/s, component index).
+        """
+        u_name, v_name = self.data
+        u_set, v_set = load(u_name), load(v_name)
+        out = {}
+        for quantity, s, value, component in (
+                ("u_vertical_centreline", u_set["y"], u_set["u"], 0),
+                ("v_horizontal_centreline", v_set["x"], v_set["v"], 1)):
+            inside = (s > 0.0) & (s < 1.0)
+            s, value = s[inside], value[inside]
+            along = self.lower[1 - component] + s * self.side
+            across = np.full_like(s, self.lower[component] + 0.5 * self.side)
+            pts = np.empty((len(s), 2))
+            pts[:, 1 - component], pts[:, component] = along, across
+            out[quantity] = (pts, self.lid * value, component)
+        return out
+
+    def sample(self, particles, fluid, points):
+        """Shepard-interpolated fluid velocity at ``points`` (shape (k, 2))."""
+        cloud = Cloud(particles["x"][fluid], particles["m"][fluid], particles["rho"][fluid],
+                      self.h, self.kernel, lower=self.domain[0], upper=self.domain[1])
+        return cloud.field(particles["v"][fluid], form="shepard", at=points)
+
+    def errors(self, t, particles, fluid):
+        out = {}
+        for quantity, (pts, reference, component) in self.points().items():
+            sph = self.sample(particles, fluid, pts)[:, component]
+            out[quantity] = error_norms(sph, reference, scale=self.lid)
+        out["steadiness"] = {"kinetic_energy_change": self._energy_change(t)}
+        out["reference"] = (f"Ghia, Ghia & Shin 1982 at Re = {self.Re:g} "
+                            f"({self.data[0]}, {self.data[1]}), t = {t:.6g} s, over U")
+        return out
+
+    def _energy_change(self, t):
+        """(K(t) - K((1 - window) t)) / K(t), NaN before two observations."""
+        if len(self.times) < 2 or self.energies[-1] <= 0.0:
+            return float("nan")
+        earlier = np.interp((1.0 - _STEADY_WINDOW) * t, self.times, self.energies)
+        return float((self.energies[-1] - earlier) / self.energies[-1])

@@ -1,0 +1,56 @@
+"""Transport-velocity formulation (Adami, Hu & Adams 2013, J. Comput. Phys. 241, 292).
+
+Particles move with the transport velocity v_adv = v + dt/2 a_bg (eq. 13 in the
+leapfrog form of section 2.5), where a constant background pressure p_b pushes
+them towards a uniform distribution:
+
+    a_bg_i = -(p_b / m_i) sum_j (V_i^2 + V_j^2) grad_i W_ij            (eq. 12),
+
+and the momentum equation gains the divergence of A = rho v (v_adv - v):
+
+    a_i += (1 / m_i) sum_j (V_i^2 + V_j^2) (A_i + A_j) / 2 . grad_i W_ij  (eq. 8),
+
+with V = m / rho.  Meant for internal flows (no free surface), with summation
+density, under the kick-drift-kick integrator.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from sphmpi.config import option
+from sphmpi.physics.term import Snippet, Term
+
+
+@dataclass(frozen=True)
+class Params:
+    background_pressure: float = option(doc="background pressure p_b (Adami et al. use the "
+                                            "reference pressure rho0 c0^2)", unit="Pa", gt=0.0)
+
+
+def _constants(p, ctx):
+    return {"pb": p.background_pressure}
+
+
+TERM = Term(
+    key="transport.adami2013",
+    params=Params,
+    reference="Adami, Hu & Adams (2013), J. Comput. Phys. 241, 292, eqs. (8), (12), (13)",
+    fields=("v_adv", "a_bg", "a", "m", "rho", "v"),
+    constants=_constants,
+    slots={
+        "forces": Snippet(
+            writes=("a", "a_bg"), reads_i=("m", "rho", "v", "v_adv"),
+            reads_j=("m", "rho", "v", "v_adv"),
+            pair="""
+                vol_i = m_i / rho_i
+                vol_j = m_j / rho_j
+                vv = (vol_i * vol_i + vol_j * vol_j) / m_i * fac_ij
+                acc_a_bg{d} -= transport_pb * vv * dx{d}
+                shift_i = 0.0
+                shift_j = 0.0
+                shift_i += (v_adv_i{d} - v_i{d}) * dx{d}
+                shift_j += (v_adv_j{d} - v_j{d}) * dx{d}
+                acc_a{d} += 0.5 * vv * (rho_i * v_i{d} * shift_i + rho_j * v_j{d} * shift_j)
+                """),
+    },
+)
