@@ -24,8 +24,15 @@ def _load(args):
 
 
 def _validate(args):
+    from sphmpi.plan import make_plan
+
     loaded = _load(args)
     if loaded is None:
+        return EXIT_INVALID
+    try:
+        make_plan(*loaded)
+    except ValueError as err:
+        print(f"sphmpi: invalid scene: {args.scene}: {err}", file=sys.stderr)
         return EXIT_INVALID
     print(f"{args.scene}: valid ({loaded[0].name}, {len(loaded[1])} terms)")
     return 0

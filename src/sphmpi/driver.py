@@ -61,6 +61,7 @@ class Solver:
     grid: object = None
     cells: object = None
     reach: int = 2
+    guard: object = None      # called with the state before the cell list is built
     lower: np.ndarray = field(init=False)
     period: np.ndarray = field(init=False)
 
@@ -78,9 +79,13 @@ class Solver:
         """Sort into cells (reordering the particles) and run every stage.
 
         ``after_density`` runs between the density stage and the equation of
-        state (the leapfrog advances an evolved density there).
+        state (the leapfrog advances an evolved density there).  Positions are
+        checked first, so a run that blew up fails with a diagnosis instead of
+        an oversized cell grid.
         """
         p = state.particles
+        if self.guard is not None and state.fluid is not None:
+            self.guard(state)
         with self.timers.phase("neighbour_search"):
             self.grid = make_grid(p["x"], self.radius, self.lower, self.upper,
                                   self.plan.periodic, self.reach)
@@ -160,11 +165,15 @@ def run(scene, terms, out_dir, *, max_steps=None, quiet=False, scene_dir=Path(".
         module = compile_plan(plan)
     solver = Solver(plan, scene, module, np.array(constant_values(plan, scene, terms)), timers)
     state = State(particles, tuple(f"d{f}" for f in plan.evolved if f == "rho"))
-    solver.rates(state)
+    with timers.phase("compile"):  # the first evaluation compiles or loads the stages
+        solver.rates(state)
     eos = next(t for t in terms if t.family == "eos").params
     monitor = Monitor(scene.health, eos.rho0, solver.lower, solver.upper,
                       np.array([1 if a in plan.periodic else 0 for a in range(plan.dim)]))
     monitor.start(particles, state.fluid)
+    # During a step, the state already moved to t + dt (state.dt is the step's dt).
+    solver.guard = lambda s: monitor.check_state(s.particles, s.fluid, step=s.step + 1,
+                                                 time=s.t + s.dt, dt=s.dt)
     comparison = make_comparison(scene, terms)
     step_fn = SCHEMES[plan.scheme]
     t_end = scene.time.t_end
@@ -180,11 +189,11 @@ def run(scene, terms, out_dir, *, max_steps=None, quiet=False, scene_dir=Path(".
         while state.t < t_end * (1 - 1e-12) and (max_steps is None or state.step < max_steps):
             dt, limiter = solver.time_step(state, terms)
             dt = min(dt, t_end - state.t)
+            state.dt = dt
             with timers.phase("integration"):
                 step_fn(state, solver, dt)
             state.t += dt
             state.step += 1
-            state.dt = dt
             monitor.check(state.particles, state.fluid, step=state.step, time=state.t, dt=dt)
             if comparison is not None:
                 comparison.observe(state.t, state.particles, state.fluid)
@@ -196,6 +205,8 @@ def run(scene, terms, out_dir, *, max_steps=None, quiet=False, scene_dir=Path(".
             progress.update(state.t, dt, state.step)
     except HealthError as err:
         status, failure = EXIT_HEALTH, err.report
+        if failure["step"] > state.step:  # caught inside the step, before it finished
+            state.step, state.t = failure["step"], failure["time"]
         print(f"sphmpi: {err}", file=sys.stderr)
     finally:
         progress.close()

@@ -71,7 +71,7 @@ def {stage.slot}(targets, {args}):
         body.append("w_ij = w_scale * f(q)")
     if "fac_ij" in pair_text:
         body.append("fac_ij = dw_scale * df(q) / r if r > 0.0 else 0.0")
-    if "kind_j" in pair_text or "vshear_j" in pair_text:
+    if "kind_j" in pair_text or ("vshear_j" in pair_text and has_walls):
         body.append("kind_j = kind[j]")
     uses_vshear = "vshear_j" in pair_text
     body.append(_loads(sorted(set(reads_j) | ({"v"} if uses_vshear else set())), "j", "j"))

@@ -3,7 +3,7 @@
 Errors of the velocity vector, |v_i - v(x_i, t)|, over the fluid particles,
 divided by the decayed amplitude U e^{bt}, b = -8 pi^2 nu / L^2 (so L1 = 0.01
 means a mean error of 1 % of the current peak velocity); also the relative error
-of the total kinetic energy.
+of the total kinetic energy (reported as its Linf).
 """
 from __future__ import annotations
 
@@ -34,5 +34,5 @@ class Comparison:
         m = particles["m"][fluid]
         ke, ke_exact = np.sum(m * np.sum(v * v, axis=1)), np.sum(m * np.sum(ve * ve, axis=1))
         return {"velocity": error_norms(err, np.zeros_like(err), scale=amplitude),
-                "kinetic_energy": {"relative": float(ke / ke_exact - 1.0)},
+                "kinetic_energy": {"Linf": float(abs(ke / ke_exact - 1.0))},
                 "reference": "Taylor-Green analytic decay"}

@@ -76,6 +76,11 @@ class Monitor:
 
     def check(self, particles, fluid, *, step, time, dt):
         """Raise HealthError when the state after ``step`` is unhealthy."""
+        self.check_state(particles, fluid, step=step, time=time, dt=dt)
+        self._check_neighbours_and_dt(particles, fluid, step=step, time=time, dt=dt)
+
+    def check_state(self, particles, fluid, *, step, time, dt):
+        """The per-particle checks alone (finite fields, density band, domain)."""
         o = self.options
         code, i = _scan(fluid, particles["x"], particles["v"], particles["rho"],
                         o.density_min * self.rho0, o.density_max * self.rho0,
@@ -91,6 +96,10 @@ class Monitor:
                                          f" (band {o.density_min:g}..{o.density_max:g} rho0)"
                                          if code in (4, 5) else
                                          f"{field} = {np.asarray(particles[field][i]).tolist()}"})
+
+    def _check_neighbours_and_dt(self, particles, fluid, *, step, time, dt):
+        o = self.options
+        base = {"step": step, "time": time, "last_safe_dt": self.last_safe_dt, "dt": dt}
         nbrs = particles["nbrs"][fluid]
         if self.initial_neighbours > 0 and len(nbrs):
             k = int(np.argmax(nbrs))
