@@ -6,8 +6,8 @@ Z = (x_front - x_left) / a, at T = t sqrt(2 g / a) (the scaling of the data).
 For every measured point with T <= ``T_MAX`` the SPH front is interpolated in
 time; errors are (Z_sph - Z_exp) / Z_exp per data set, and the envelope check
 counts the points where Z_sph lies outside [min, max] of all experiments at
-that T (with the nearest experimental points within 0.15 in T), reporting the
-largest distance outside.  The two experiments differ by up to ~9 % (see
+that T (with the nearest experimental points within 0.15 in T); its Linf is the
+largest distance outside, relative to Z_exp (0 when every point is inside).  The two experiments differ by up to ~9 % (see
 ``shared/reference``), so being inside their envelope is the target.
 """
 from __future__ import annotations
@@ -73,8 +73,8 @@ class Comparison:
             miss = max(lo - sph[k], sph[k] - hi, 0.0)
             outside += miss > 0.0
             worst = max(worst, miss / ze[k])
-        out["front_envelope"] = {"points": int(len(te)), "outside": int(outside),
-                                 "largest_relative_miss": float(worst)}
+        out["front_envelope"] = {"Linf": float(worst), "points": int(len(te)),
+                                 "outside": int(outside)}
         out["front_series"] = {"T": T[:: max(1, len(T) // 200)].tolist(),
                                "Z": Z[:: max(1, len(Z) // 200)].tolist()}
         return out

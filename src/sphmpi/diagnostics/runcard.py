@@ -166,12 +166,13 @@ def _wall_and_errors(card):
     errors = card.get("errors") or {}
     shared_reference = errors.get("reference") if isinstance(errors.get("reference"), str) else None
     for quantity, norms in errors.items():
-        if not isinstance(norms, Mapping):
-            continue
+        if not isinstance(norms, Mapping) or not any(n in norms for n in ("L1", "L2", "Linf")):
+            continue  # a series or a count: in the card, not in the summary
         text = f"errors {quantity}: " + "  ".join(
             f"{norm} {_number(norms[norm], '.2e')}" for norm in ("L1", "L2", "Linf") if norm in norms
         )
-        reference = norms.get("reference", shared_reference)
+        # A reference shared by all quantities is named once, on the first line.
+        reference = norms.get("reference", None if error_texts else shared_reference)
         if reference is not None:
             text += f" (vs {reference})"
         error_texts.append(text)
