@@ -64,6 +64,11 @@ class Comparison:
             out[f"front_{name}"] = error_norms(relative, np.zeros_like(relative))
             all_T.append(te[keep])
             all_Z.append(ze[keep])
+        out["front_series"] = {"T": T[:: max(1, len(T) // 200)].tolist(),
+                               "Z": Z[:: max(1, len(Z) // 200)].tolist()}
+        if not all_T:  # the run ended before the first measured point
+            out["front_envelope"] = {"points": 0, "outside": 0}
+            return out
         te, ze = np.concatenate(all_T), np.concatenate(all_Z)
         sph = interpolate_reference(T, Z, te)
         outside, worst = 0, 0.0
@@ -75,6 +80,4 @@ class Comparison:
             worst = max(worst, miss / ze[k])
         out["front_envelope"] = {"Linf": float(worst), "points": int(len(te)),
                                  "outside": int(outside)}
-        out["front_series"] = {"T": T[:: max(1, len(T) // 200)].tolist(),
-                               "Z": Z[:: max(1, len(Z) // 200)].tolist()}
         return out
