@@ -7,7 +7,9 @@ For every measured point with T <= ``T_MAX`` the SPH front is interpolated in
 time; errors are (Z_sph - Z_exp) / Z_exp per data set, and the envelope check
 counts the points where Z_sph lies outside [min, max] of all experiments at
 that T (with the nearest experimental points within 0.15 in T); its Linf is the
-largest distance outside, relative to Z_exp (0 when every point is inside).  The two experiments differ by up to ~9 % (see
+largest distance outside, relative to Z_exp (0 when every point is inside).
+Koshizuka & Oka's own MPS simulation is compared too (``front_koshizuka_oka_mps``):
+an inviscid numerical result, which runs ahead of both experiments as SPH does.  The two experiments differ by up to ~9 % (see
 ``shared/reference``), so being inside their envelope is the target.
 """
 from __future__ import annotations
@@ -46,16 +48,19 @@ class Comparison:
         sets = {f"martin_moyce_a{a:g}in": (mm["T"][mm["case_a_inch"] == a],
                                           mm["Z"][mm["case_a_inch"] == a])
                 for a in np.unique(mm["case_a_inch"])}
-        series = ko.get("series")
-        ko_exp = series == 0 if series is not None else slice(None)
-        sets["koshizuka_oka_experiment"] = (ko["T"][ko_exp], ko["Z"][ko_exp])
-        return sets
+        sets["koshizuka_oka_experiment"] = (ko["T"][ko["series"] == 0], ko["Z"][ko["series"] == 0])
+        return sets, (ko["T"][ko["series"] == 1], ko["Z"][ko["series"] == 1])
 
     def errors(self, t, particles, fluid):
         T, Z = np.asarray(self.T), np.asarray(self.Z)
         out = {"reference": "Martin & Moyce 1952, Koshizuka & Oka 1996 (front Z(T), T <= 3)"}
         all_T, all_Z = [], []
-        for name, (te, ze) in self._experiments().items():
+        experiments, mps = self._experiments()
+        keep = (mps[0] <= min(T_MAX, T.max())) & (mps[0] > 0)
+        if keep.any():  # a numerical (inviscid MPS) result, outside the envelope
+            relative = interpolate_reference(T, Z, mps[0][keep]) / mps[1][keep] - 1.0
+            out["front_koshizuka_oka_mps"] = error_norms(relative, np.zeros_like(relative))
+        for name, (te, ze) in experiments.items():
             keep = (te <= min(T_MAX, T.max())) & (te > 0)
             if not keep.any():
                 continue
