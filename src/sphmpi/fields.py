@@ -43,6 +43,7 @@ _TABLE = [
     Field("v_hat", True, "float64", "m/s", "wall velocity seen by the viscous term (Adami 2012)"),
     Field("grad_rho", True, "float64", "kg/m^4", "renormalised density gradient (Antuono 2010)"),
     Field("v_adv", True, "float64", "m/s", "advection (transport) velocity (Adami 2013)"),
+    Field("dv_xsph", True, "float64", "m/s", "XSPH correction to the drift velocity (Monaghan 1989)"),
     Field("a_bg", True, "float64", "m/s^2", "background-pressure acceleration (Adami 2013)"),
     Field("nbrs", False, "int32", "1", "neighbours within the support, this step"),
     Field("v0", True, "float64", "m/s", "velocity at the start of the step (predictor-corrector)"),

@@ -22,7 +22,7 @@ TERMS = {
     "pressure": ("symmetric",),
     "viscosity": ("monaghan1992", "morris1997"),
     "body_force": ("gravity",),
-    "transport": ("adami2013",),
+    "transport": ("adami2013", "xsph"),
 }
 FAMILY_ORDER = tuple(TERMS)
 

@@ -12,7 +12,8 @@ x^{n+1} comes from rho^{n+1}.  A density that lags half a step (rho^{n+1/2} with
 x^{n+1}) feeds energy into acoustic modes and blows up free-surface flows.
 
 With a transport velocity (Adami, Hu & Adams 2013, section 2.5) the drift uses
-v_adv^{n+1/2} = v^{n+1/2} + dt/2 a_bg^n instead of v^{n+1/2}.
+v_adv^{n+1/2} = v^{n+1/2} + dt/2 a_bg^n instead of v^{n+1/2}; with XSPH it adds
+the smoothing correction of the last rate evaluation.
 """
 from __future__ import annotations
 
@@ -33,6 +34,8 @@ def step(state, solver, dt):
         axpy(idx, p["v_adv"], 1.0, p["a_bg"], 0.5 * dt)
         drift = p["v_adv"]
     axpy(idx, p["x"], 1.0, drift, dt)
+    if "dv_xsph" in p:
+        axpy(idx, p["x"], 1.0, p["dv_xsph"], dt)
     solver.wrap(state)
 
     def advance_density():

@@ -18,6 +18,8 @@ def step(state, solver, dt):
     # predictor: y* = y^n + dt/2 rate^n (x with v^n)
     for field, rate in evolved:
         axpy(idx, p[field], 1.0, p[rate + "0"] if field == "x" else p[rate], 0.5 * dt)
+    if "dv_xsph" in p:  # XSPH: the drift adds the smoothing correction
+        axpy(idx, p["x"], 1.0, p["dv_xsph"], 0.5 * dt)
     solver.wrap(state)
     solver.rates(state)
     idx = state.fluid
@@ -25,6 +27,8 @@ def step(state, solver, dt):
     for field, rate in evolved:
         copy(idx, p[field], p[field + "0"])
         axpy(idx, p[field], 1.0, p[rate], 0.5 * dt)
+    if "dv_xsph" in p:
+        axpy(idx, p["x"], 1.0, p["dv_xsph"], 0.5 * dt)
     # y^{n+1} = 2 y^{n+1/2} - y^n
     for field, _ in evolved:
         axpy(idx, p[field], 2.0, p[field + "0"], -1.0)
