@@ -10,20 +10,21 @@ from sphmpi.io import read_snapshot
 from sphmpi.io.snapshot import list_snapshots
 
 ROOT = Path(__file__).resolve().parents[2]
-CASES = {  # case -> overrides that keep the smoke run small
-    "hydrostatic_tank_2d": ["dx=0.025"],
-    "dam_break_2d": ["dx=0.0073"],
-    "dam_break_3d": ["dx=0.0243333333333333"],
-    "taylor_green_2d": ["dx=0.05"],
-}
+RUNS = [  # (case, overrides that keep the smoke run small)
+    ("hydrostatic_tank_2d", ["dx=0.025"]),
+    ("dam_break_2d", ["dx=0.0073"]),
+    ("dam_break_2d", ["dx=0.0073", "integrator.scheme=pc", "physics.transport.xsph.eps=0.5"]),
+    ("dam_break_3d", ["dx=0.0243333333333333"]),
+    ("taylor_green_2d", ["dx=0.05"]),
+]
 
 
-@pytest.mark.parametrize("case", sorted(CASES))
-def test_case_runs_and_reports_its_error(case, tmp_path):
+@pytest.mark.parametrize("case, overrides", RUNS, ids=[" ".join([c, *o]) for c, o in RUNS])
+def test_case_runs_and_reports_its_error(case, overrides, tmp_path):
     out = tmp_path / case
     cmd = [sys.executable, "-m", "sphmpi", "run", str(ROOT / "cases" / f"{case}.toml"),
            "--out", str(out), "--max-steps", "5", "--quiet"]
-    for override in CASES[case]:
+    for override in overrides:
         cmd += ["--set", override]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
