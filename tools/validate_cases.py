@@ -27,10 +27,10 @@ HEADLINE = {
     "hydrostatic_tank_2d": ("pressure", "L1"),
     "dam_break_2d": ("front_martin_moyce_a2.25in", "L1"),
     "dam_break_3d": ("front_martin_moyce_a2.25in", "L1"),
-    "poiseuille_2d": ("velocity", "L2"),
-    "couette_2d": ("velocity", "L2"),
+    "poiseuille_2d": ("velocity_x", "L2"),
+    "couette_2d": ("velocity_x", "L2"),
     "taylor_green_2d": ("velocity", "L1"),
-    "lid_driven_cavity_2d": ("u_centreline", "L1"),
+    "lid_driven_cavity_2d": ("u_vertical_centreline_mean", "L2"),
 }
 
 

@@ -185,12 +185,13 @@ def run(scene, terms, out_dir, *, max_steps=None, quiet=False, scene_dir=Path(".
     status, failure = 0, None
     progress = Progress(t_end, enabled=False if quiet else None)
     loop_start = clock.perf_counter()
+    before_loop = timers.totals()
     try:
         while state.t < t_end * (1 - 1e-12) and (max_steps is None or state.step < max_steps):
             dt, limiter = solver.time_step(state, terms)
             dt = min(dt, t_end - state.t)
             state.dt = dt
-            with timers.phase("integration"):
+            with timers.phase("step"):
                 step_fn(state, solver, dt)
             state.t += dt
             state.step += 1
@@ -211,13 +212,24 @@ def run(scene, terms, out_dir, *, max_steps=None, quiet=False, scene_dir=Path(".
     finally:
         progress.close()
     loop_time = clock.perf_counter() - loop_start
+    phases = _phases(timers, before_loop)
     with timers.phase("output"):
         final = _write(out_dir, index + 1, state, plan, scene_dict, scene.output.compression)
-    card = _card(scene, plan, state, timers, wall_start, loop_time, conservation0, comparison,
+    card = _card(scene, plan, state, phases, wall_start, loop_time, conservation0, comparison,
                  failure, final)
     write_run_card(out_dir / "run.json", card)
     print(format_summary(card))
     return status, card
+
+
+def _phases(timers, before_loop):
+    """Phase totals with ``step`` (which nests the rates) replaced by ``integration``:
+    the integrator's own updates, i.e. the steps' time less the phases inside them."""
+    totals = timers.totals()
+    step = totals.pop("step", 0.0)
+    nested = sum(totals.get(name, 0.0) - before_loop.get(name, 0.0)
+                 for name in totals if name not in ("setup", "compile", "output"))
+    return {**totals, "integration": max(step - nested, 0.0)}
 
 
 def _conserved(state):
@@ -227,7 +239,7 @@ def _conserved(state):
             "kinetic_energy": float(0.5 * np.sum(m * np.sum(p["v"][f] ** 2, axis=1)))}
 
 
-def _card(scene, plan, state, timers, wall_start, loop_time, conservation0, comparison,
+def _card(scene, plan, state, phases, wall_start, loop_time, conservation0, comparison,
           failure, final):
     import numba
 
@@ -246,7 +258,7 @@ def _card(scene, plan, state, timers, wall_start, loop_time, conservation0, comp
         "loop_time_s": loop_time,
         "particle_steps_per_s": n_fluid * state.step / loop_time if loop_time > 0 else 0.0,
         "sim_per_wall": state.t / loop_time if loop_time > 0 else 0.0,
-        "phases": timers.totals(),
+        "phases": phases,
         "conservation": {"mass_drift": (now["mass"] - conservation0["mass"]) / scale,
                          "momentum": now["momentum"], "kinetic_energy": now["kinetic_energy"],
                          "kinetic_energy_initial": conservation0["kinetic_energy"]},

@@ -19,13 +19,19 @@ unweighted L1, L2 and Linf over the points, divided by the lid speed U:
     u(x0 + L/2, y0 + s L) - U u_Ghia(s), at the table's interior s.
 ``v_horizontal_centreline``
     v(x0 + s L, y0 + L/2) - U v_Ghia(s), likewise.
+``u_vertical_centreline_mean``, ``v_horizontal_centreline_mean``
+    The same for the profiles averaged over the last 20 % of ``time.t_end``
+    (sampled by ``observe`` at 41 evenly spaced times, the last at t_end):
+    once the flow is steady this removes most of the particle noise, which
+    makes the instantaneous errors scatter by about 1 % of U.  Only present
+    when the run reached that window.
 ``steadiness``
     ``kinetic_energy_change``: (K(t) - K(0.8 t)) / K(t) of the fluid's kinetic
     energy K (from the values seen by ``observe``), near 0 once the flow is steady.
 
-The interpolant averages over the fluid side only, so within a kernel support
-of a wall (the first points near the lid, 1 - s <= 0.05) it is biased
-towards the interior values.
+The interpolant averages over the fluid side only, so at points within a
+kernel support of a wall (the first few below the lid) it is biased towards
+the interior values.
 """
 from __future__ import annotations
 
@@ -40,7 +46,8 @@ __all__ = ["Comparison", "DATA_SETS"]
 #: Reynolds number -> (u data set, v data set).
 DATA_SETS = {100.0: ("ghia_re100_u", "ghia_re100_v"), 1000.0: ("ghia_re1000_u", "ghia_re1000_v")}
 _RE_TOLERANCE = 0.01
-_STEADY_WINDOW = 0.2  # share of the run over which the kinetic-energy change is measured
+_STEADY_WINDOW = 0.2  # share of the run over which the mean and the energy change are taken
+_MEAN_SAMPLES = 41
 
 
 def _face(blocks, side, axis, upper):
@@ -84,6 +91,12 @@ class Comparison:
         self.h = scene.kernel.h_over_dx * scene.dx
         self.domain = (scene.domain.lower, scene.domain.upper)
         self.times, self.energies = [], []
+        t_end = scene.time.t_end
+        self.sample_times = np.linspace((1.0 - _STEADY_WINDOW) * t_end, t_end, _MEAN_SAMPLES)
+        self.passed = 0         # sample times already passed
+        self.taken = 0          # profiles summed (one per step at most)
+        self.sums = None
+        self._points = self._reference_points()
 
     @staticmethod
     def _lid_speed(blocks, dim):
@@ -105,9 +118,17 @@ class Comparison:
         return float(lid_speed)
 
     def observe(self, t, particles, fluid):
+        """Record the kinetic energy; add the profiles to the mean when a sample is due."""
         v = particles["v"][fluid]
         self.times.append(t)
         self.energies.append(0.5 * float(np.sum(particles["m"][fluid] * np.sum(v * v, axis=1))))
+        passed = int(np.searchsorted(self.sample_times, t * (1.0 + 1e-12), side="right"))
+        if passed > self.passed:  # one sample per step, even if the step passed several times
+            profiles = self._profiles(particles, fluid)
+            self.sums = profiles if self.sums is None else {
+                q: self.sums[q] + profiles[q] for q in profiles}
+            self.passed = passed
+            self.taken += 1
 
     def points(self):
         """Reference points (scene coordinates) and scaled Ghia values, per centreline.
@@ -118,6 +139,10 @@ class Comparison:
             quantity -> (points of shape (k, 2), reference velocity component
             of shape (k,) in m/s, component index).
         """
+        return self._points
+
+    def _reference_points(self):
+        """The table of :meth:`points`, read from the data sets."""
         u_name, v_name = self.data
         u_set, v_set = load(u_name), load(v_name)
         out = {}
@@ -139,11 +164,27 @@ class Comparison:
                       self.h, self.kernel, lower=self.domain[0], upper=self.domain[1])
         return cloud.field(particles["v"][fluid], form="shepard", at=points)
 
+    def _profiles(self, particles, fluid):
+        """quantity -> the SPH velocity component at its points (one interpolation)."""
+        table = self.points()
+        points = np.concatenate([pts for pts, _, _ in table.values()])
+        everywhere = self.sample(particles, fluid, points)
+        out, start = {}, 0
+        for quantity, (pts, _, component) in table.items():
+            out[quantity] = everywhere[start:start + len(pts), component]
+            start += len(pts)
+        return out
+
     def errors(self, t, particles, fluid):
+        """The quantities of the module docstring at the final time ``t``."""
         out = {}
-        for quantity, (pts, reference, component) in self.points().items():
-            sph = self.sample(particles, fluid, pts)[:, component]
-            out[quantity] = error_norms(sph, reference, scale=self.lid)
+        references = {quantity: ref for quantity, (_, ref, _) in self.points().items()}
+        for quantity, sph in self._profiles(particles, fluid).items():
+            out[quantity] = error_norms(sph, references[quantity], scale=self.lid)
+        if self.sums is not None:
+            for quantity, total in self.sums.items():
+                out[f"{quantity}_mean"] = error_norms(total / self.taken, references[quantity],
+                                                      scale=self.lid)
         out["steadiness"] = {"kinetic_energy_change": self._energy_change(t)}
         out["reference"] = (f"Ghia, Ghia & Shin 1982 at Re = {self.Re:g} "
                             f"({self.data[0]}, {self.data[1]}), t = {t:.6g} s, over U")

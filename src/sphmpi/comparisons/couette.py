@@ -47,7 +47,7 @@ class Comparison:
                              "give the '+y' wall block a velocity [V0, 0.0]")
 
     def observe(self, t, particles, fluid):
-        pass
+        """Nothing to record: the reference is compared at the final time only."""
 
     def exact(self, y, t):
         """Reference x velocity at positions ``y`` (scene coordinates) and time ``t``."""
@@ -59,6 +59,7 @@ class Comparison:
         return v
 
     def errors(self, t, particles, fluid):
+        """The quantities of the module docstring at the final time ``t``."""
         x, v = particles["x"][fluid], particles["v"][fluid]
         exact = self.exact(x[:, 1], t)
         return {"velocity_x": error_norms(v[:, 0], exact, scale=self.V0),

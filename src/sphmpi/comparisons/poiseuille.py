@@ -30,7 +30,7 @@ import numpy as np
 from ..diagnostics.norms import error_norms
 from ..reference.channel import poiseuille_velocity
 
-__all__ = ["Comparison", "Channel", "channel"]
+__all__ = ["Comparison", "Channel", "channel", "body_force_x"]
 
 _CHANNEL_SIDES = ("-y", "+y")
 
@@ -138,7 +138,7 @@ class Comparison:
         self.peak = abs(self.F) * L**2 / (8.0 * self.channel.nu)
 
     def observe(self, t, particles, fluid):
-        pass
+        """Nothing to record: the reference is compared at the final time only."""
 
     def exact(self, y, t):
         """Reference x velocity at positions ``y`` (scene coordinates) and time ``t``."""
@@ -146,6 +146,7 @@ class Comparison:
                                    F=self.F, nu=self.channel.nu)
 
     def errors(self, t, particles, fluid):
+        """The quantities of the module docstring at the final time ``t``."""
         x, v = particles["x"][fluid], particles["v"][fluid]
         exact = self.exact(x[:, 1], t)
         return {"velocity_x": error_norms(v[:, 0], exact, scale=self.peak),
