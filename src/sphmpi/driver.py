@@ -100,9 +100,9 @@ class Solver:
                 after_density()
 
     def density_rate(self, state):
-        """The density stage alone, on the current cell list and particle order."""
+        """The density stages alone, on the current cell list and particle order."""
         for stage in self.plan.stages:
-            if stage.slot == "density":
+            if stage.slot in ("density_gradient", "density"):
                 self._run_stage(state, stage)
 
     def _run_stage(self, state, stage):

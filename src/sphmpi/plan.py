@@ -18,7 +18,8 @@ from .physics.term import Context
 __all__ = ["Plan", "Stage", "make_plan", "constant_values", "context"]
 
 #: Slots in pipeline order and their targets / neighbours.
-SLOT_TARGETS = {"density": ("fluid", "all"), "eos": ("fluid", None),
+SLOT_TARGETS = {"density_gradient": ("fluid", "fluid"), "density": ("fluid", "all"),
+                "eos": ("fluid", None),
                 "wall": ("wall", "fluid"), "forces": ("fluid", "all")}
 BASE_FIELDS = ("id", "kind", "x", "v", "m", "rho", "nbrs")
 DT_BOUNDS = ("acoustic", "force", "viscous")
@@ -125,9 +126,7 @@ def make_plan(scene, terms):
             writes += [w for w in snippet.writes if w not in writes]
             if neighbours:
                 halo |= _reads(snippet, has_walls)
-        if slot == "wall":
-            halo.add("kind")
-        if has_walls and slot == "forces":
+        if has_walls and (neighbours == "fluid" or slot == "forces"):
             halo.add("kind")
         stages.append(Stage(slot, targets, neighbours, tuple(k for k, _ in members),
                             tuple(writes), tuple(sorted(halo))))

@@ -18,7 +18,7 @@ TERMS = {
     "boundary": ("adami2012",),
     "eos": ("tait", "linear"),
     "density": ("continuity", "summation"),
-    "density_diffusion": ("molteni2009",),
+    "density_diffusion": ("molteni2009", "antuono2010"),
     "pressure": ("symmetric",),
     "viscosity": ("monaghan1992", "morris1997"),
     "body_force": ("gravity",),

@@ -17,8 +17,8 @@ from .config import ConfigError, Problem, option
 __all__ = ["Scene", "TermChoice", "load_scene", "parse_scene", "document_scene", "REFERENCES"]
 
 #: Comparisons a scene may name as its reference (see :mod:`sphmpi.comparisons`).
-REFERENCES = ("hydrostatic", "dam_break_front", "poiseuille", "couette", "taylor_green",
-              "cavity_ghia")
+REFERENCES = ("hydrostatic", "dam_break_front", "buchner_pressure", "poiseuille", "couette",
+              "taylor_green", "cavity_ghia")
 
 
 @dataclass(frozen=True)

@@ -39,3 +39,31 @@ def test_case_runs_and_reports_its_error(case, overrides, tmp_path):
     if "wall" in card["n_particles"]:
         assert "wall" in last.sets
     assert (out / "scene.toml").exists()
+
+
+def test_renormalised_diffusion_vanishes_in_a_hydrostatic_column():
+    """Antuono's term vanishes for a linear density, even where the support is truncated
+    by the wall or the surface; Molteni's does not (its documented defect)."""
+    import numpy as np
+
+    from sphmpi.codegen.solver import compile_plan
+    from sphmpi.diagnostics.timers import PhaseTimers
+    from sphmpi.driver import Solver, State
+    from sphmpi.initial import make_particles
+    from sphmpi.plan import constant_values, make_plan
+    from sphmpi.scene import load_scene
+
+    rates = {}
+    for variant in ("antuono2010", "molteni2009"):
+        scene, terms = load_scene(ROOT / "cases" / "hydrostatic_tank_2d.toml", overrides=[
+            "dx=0.025", f"physics.density_diffusion.{variant}.delta=0.1",
+            "physics.eos.tait.gamma=1.0"])  # gamma = 1: the hydrostatic density is linear
+        plan = make_plan(scene, terms)
+        p = make_particles(scene, terms, plan)
+        solver = Solver(plan, scene, compile_plan(plan),
+                        np.array(constant_values(plan, scene, terms)), PhaseTimers())
+        state = State(p, ("drho",))
+        solver.rates(state)
+        rates[variant] = np.abs(p["drho"][state.fluid]).max()
+    assert rates["molteni2009"] > 1e-2
+    assert rates["antuono2010"] < 1e-9 * rates["molteni2009"] + 1e-12

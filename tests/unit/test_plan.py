@@ -85,7 +85,7 @@ def test_left_out_lists_what_the_scene_does_not_name():
     assert ABSENT_TERMS <= set(left_out["terms"])
     assert "eos.tait" in left_out["terms"]
     assert ABSENT_FIELDS <= set(left_out["fields"])
-    assert left_out["stages"] == ("wall",)
+    assert left_out["stages"] == ("density_gradient", "wall")
     assert left_out["sets"] == ("wall",)
     assert "viscous" in left_out["dt bounds"]
     every = {f"{f}.{v}" for f, vs in registry.TERMS.items() for v in vs}
@@ -151,7 +151,7 @@ def test_hydrostatic_plan_has_wall_stage_and_fields():
     assert wall.terms == ("boundary.adami2012", "eos.tait")
     assert {"v_hat", "drho", "drho0"} <= set(plan.fields)
     assert "rho" in plan.evolved
-    assert dict(plan.left_out)["stages"] == ()
+    assert dict(plan.left_out)["stages"] == ("density_gradient",)
 
 
 def test_hydrostatic_halo_fields_cover_declared_neighbour_reads():

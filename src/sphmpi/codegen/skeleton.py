@@ -15,6 +15,7 @@ functions ``f``, ``df``, ``d2f``.
 from __future__ import annotations
 
 import itertools
+import re
 import textwrap
 
 from .. import cells, kernels
@@ -53,10 +54,22 @@ def expand(text: str, dim: int) -> str:
     """Repeat every line that holds ``{d}`` (and ``{e}``) once per dimension (pair).
 
     ``acc_a{d} += f * dx{d}`` becomes ``acc_a0 += f * dx0`` and ``acc_a1 += f * dx1``
-    in 2-D; other braces are left alone.
+    in 2-D.  Inside a line, ``{dim}`` is the dimension, ``{vec:a}`` the list
+    ``a0, a1`` and ``{mat:m}`` the list ``m00, m01, m10, m11``.  Other braces
+    are left alone.
     """
+    def lists(line):
+        line = line.replace("{dim}", str(dim))
+        for match in set(re.findall(r"\{(vec|mat):(\w+)\}", line)):
+            kind, name = match
+            names = ([f"{name}{d}" for d in range(dim)] if kind == "vec" else
+                     [f"{name}{d}{e}" for d in range(dim) for e in range(dim)])
+            line = line.replace("{%s:%s}" % match, ", ".join(names))
+        return line
+
     out = []
     for line in textwrap.dedent(text).strip("\n").splitlines():
+        line = lists(line)
         keys = [k for k in ("d", "e") if "{" + k + "}" in line]
         for combo in itertools.product(range(dim), repeat=len(keys)):
             expanded = line

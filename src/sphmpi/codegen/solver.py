@@ -9,6 +9,7 @@ the source, so no inner loop tests for an absent term.
 """
 from __future__ import annotations
 
+import importlib
 import re
 import textwrap
 
@@ -65,7 +66,7 @@ def {stage.slot}(targets, {args}):
         init.append("nb = 0")
     init += [textwrap.dedent(s.init) for s in snippets]
     body = []
-    if stage.neighbours == "fluid":
+    if stage.neighbours == "fluid" and has_walls:
         body.append("if kind[j] != 0:\n    continue")
     if any(s.needs_w for s in snippets):
         body.append("w_ij = w_scale * f(q)")
@@ -90,11 +91,28 @@ def {stage.slot}(targets, {args}):
                   setup=expand(_unpack(plan), dim), targets="indices")
 
 
+def _terms(plan):
+    return [registry.load_term(*key.split(".")) for key in plan.terms]
+
+
+def _helpers(plan):
+    """Imports of the terms' helper functions, compiled inline as <family>_<name>."""
+    lines = []
+    for term in _terms(plan):
+        module = f"sphmpi.physics.{term.key}"
+        for name in term.helpers:
+            lines += [f"from {module} import {name} as _{term.family}_{name}",
+                      f"{term.family}_{name} = numba.njit(inline='always', "
+                      f"error_model='numpy')(_{term.family}_{name})"]
+    return "\n".join(lines) + "\n" if lines else ""
+
+
 def render(plan):
     """Source of the generated module of ``plan``."""
     kernel = kernels.get(plan.kernel, plan.dim)
     has_walls = "wall" in plan.sets
-    parts = [module_header(kernel), f"# Plan: {plan.name}; terms: {', '.join(plan.terms)}\n"]
+    parts = [module_header(kernel), _helpers(plan),
+             f"# Plan: {plan.name}; terms: {', '.join(plan.terms)}\n"]
     for stage in plan.stages:
         snippets = []
         for key in stage.terms:
@@ -111,4 +129,6 @@ def render(plan):
 
 def compile_plan(plan):
     """Import (generating on first use) the module of ``plan``'s stages."""
-    return load_module(f"plan_{plan.name}_{plan.dim}d", render(plan), DEPENDS)
+    depends = DEPENDS + tuple(importlib.import_module(f"sphmpi.physics.{t.key}")
+                              for t in _terms(plan) if t.helpers)
+    return load_module(f"plan_{plan.name}_{plan.dim}d", render(plan), depends)

@@ -3,6 +3,8 @@
 A term is pure data.  The solver pipeline (:mod:`sphmpi.codegen.solver`) has fixed
 *slots*, each one gather sweep over a set of targets:
 
+``density_gradient``
+    fluid targets, fluid neighbours: a gradient a density term needs first.
 ``density``
     fluid targets, all neighbours: summation density, or the density rate
     (continuity, diffusion); it runs before the equation of state, so that an
@@ -32,7 +34,7 @@ from typing import Callable
 
 __all__ = ["Snippet", "Term", "Context", "SLOTS"]
 
-SLOTS = ("density", "eos", "wall", "forces")
+SLOTS = ("density_gradient", "density", "eos", "wall", "forces")
 
 
 @dataclass(frozen=True)
@@ -75,6 +77,8 @@ class Term:
     constants : (params, Context) -> {name: float}; names without the family prefix.
     dt_bound : name of the time-step bound it brings (``acoustic``, ``force``,
         ``viscous``) or None.
+    helpers : plain functions of the term's module that its snippets call, as
+        ``<family>_<name>``; the generated module compiles them inline.
     """
 
     key: str
@@ -85,6 +89,7 @@ class Term:
     slots: dict = field(default_factory=dict)
     constants: Callable | None = None
     dt_bound: str | None = None
+    helpers: tuple[str, ...] = ()
 
     @property
     def family(self) -> str:
