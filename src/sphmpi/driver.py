@@ -184,18 +184,21 @@ def run(scene, terms, out_dir, *, max_steps=None, quiet=False, scene_dir=Path(".
     conservation0 = _conserved(state)
     status, failure = 0, None
     progress = Progress(t_end, enabled=False if quiet else None)
+    limited_by = {}
     loop_start = clock.perf_counter()
     before_loop = timers.totals()
     try:
         while state.t < t_end * (1 - 1e-12) and (max_steps is None or state.step < max_steps):
-            dt, limiter = solver.time_step(state, terms)
-            dt = min(dt, t_end - state.t)
+            allowed, limiter = solver.time_step(state, terms)
+            dt = min(allowed, t_end - state.t)  # the last step lands on t_end
+            limited_by[limiter] = limited_by.get(limiter, 0) + 1
             state.dt = dt
             with timers.phase("step"):
                 step_fn(state, solver, dt)
             state.t += dt
             state.step += 1
-            monitor.check(state.particles, state.fluid, step=state.step, time=state.t, dt=dt)
+            # The monitor judges the bound, not a last step shortened to hit t_end.
+            monitor.check(state.particles, state.fluid, step=state.step, time=state.t, dt=allowed)
             if comparison is not None:
                 comparison.observe(state.t, state.particles, state.fluid)
             if state.t >= next_output * (1 - 1e-12) and state.t < t_end * (1 - 1e-12):
@@ -217,6 +220,7 @@ def run(scene, terms, out_dir, *, max_steps=None, quiet=False, scene_dir=Path(".
         final = _write(out_dir, index + 1, state, plan, scene_dict, scene.output.compression)
     card = _card(scene, plan, state, phases, wall_start, loop_time, conservation0, comparison,
                  failure, final)
+    card["dt_limited_by"] = limited_by  # steps per bound that set dt
     write_run_card(out_dir / "run.json", card)
     print(format_summary(card))
     return status, card

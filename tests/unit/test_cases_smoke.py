@@ -67,3 +67,17 @@ def test_renormalised_diffusion_vanishes_in_a_hydrostatic_column():
         rates[variant] = np.abs(p["drho"][state.fluid]).max()
     assert rates["molteni2009"] > 1e-2
     assert rates["antuono2010"] < 1e-9 * rates["molteni2009"] + 1e-12
+
+
+def test_a_last_step_shortened_to_reach_t_end_is_not_a_dt_collapse(tmp_path):
+    """t_end a hair past a whole number of steps: the tiny last step must not fail the run."""
+    out = tmp_path / "tg"
+    done = subprocess.run([sys.executable, "-m", "sphmpi", "run",
+                           str(ROOT / "cases" / "taylor_green_2d.toml"), "--out", str(out),
+                           "--quiet", "--set", "dx=0.05", "--set", "time.dt=0.001",
+                           "--set", "time.t_end=0.020001"], capture_output=True, text=True,
+                          timeout=600)
+    assert done.returncode == 0, done.stderr
+    card = json.loads((out / "run.json").read_text())
+    assert card["steps"] == 21 and card["sim_time"] == 0.020001
+    assert card["dt_limited_by"] == {"fixed": 21}

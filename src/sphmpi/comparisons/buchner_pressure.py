@@ -10,41 +10,64 @@ gravity points along -y.  Time and pressure are scaled as the data are
 
 p_b the equation of state's background pressure, so P is the gauge pressure.
 
-The probe sits at (x_w - dx/2, y_floor + 0.2 H): the experiment's transducer
-is on the wall face, but the SPH fluid ends half a particle spacing before the
-face (the nearest fluid particles at rest sit there, on the lattice of the
-wall layers), so the probe is placed on that first row of fluid particles
-rather than on the wall's edge.  The SPH pressure there is the Shepard average
-of the fluid particles' pressures,
+**The probe.**  It sits at (x_w - dx/2, y_floor + 0.2 H): the experiment's
+transducer is on the wall face, but the SPH fluid ends half a particle spacing
+before the face (the fluid particles nearest the wall sit there, on the
+lattice of the wall layers), so the probe is placed on that first row of
+fluid rather than on the wall's edge, where only half of its support could
+ever hold fluid.  Its pressure is the kernel-weighted (Shepard) average of the
+fluid particles' pressures within the kernel support,
 
-    p(x_probe) = sum_j p_j W_j V_j / sum_j W_j V_j,   V_j = m_j / rho_j,
+    p(x_probe) = sum_j p_j W_j V_j / max(sum_j W_j V_j, S_min),   V_j = m_j / rho_j,
 
-over the fluid particles within the kernel support of the probe (wall
-particles are left out: their pressures are extrapolated from the fluid, and
-the average is normalised over the fluid alone).  A probe with no fluid in its
-support reads 0 (dry wall, atmospheric pressure).  It is sampled every
-``SAMPLE_DT`` in T (the first step at or after each sampling time; the final
-state is sampled too) and compared with the data in :meth:`Comparison.errors`:
+wall particles left out (their pressures are extrapolated from the fluid).
+S_min = ``WET_FRACTION`` x the kernel sum of a probe wetted at rest (the
+fluid lattice filling x < x_w), 0.39 for the quintic spline at h = dx: a
+wetted probe's sum stays above it and the average is plain Shepard, while the
+thin film of the arriving front, one to three particles at the edge of the
+support, is counted by the share of the support it covers instead of standing
+for the whole probe (a transducer feels the force on its whole face).  A
+probe with no fluid in its support reads 0 (dry wall).
 
-``pressure``
+**The series.**  The probe is read after every step and averaged (weighted
+by dt) over each sampling interval of ``SAMPLE_DT`` in T, the sample placed at
+the interval's mean time: weakly compressible SPH carries acoustic pressure
+oscillations at the wall of a period near 0.015 in T, shorter than twice the
+sampling interval, which point samples would alias.  These oscillations come
+from the numerical sound speed (c0 ~ 10 sqrt(2 g H) instead of water's, so
+their time scale sqrt(g H) / c0 ~ 0.07 in T is artificial); the comparison
+therefore also uses the series smoothed by a centred moving average over
+``FILTER_WINDOW`` in T (1.4 sqrt(gH)/c0 at that c0), still short against the
+data's impact rise (~0.2 in T).
+
+**Errors** (:meth:`Comparison.errors`), all in units of rho0 g H for pressures
+and of T for times:
+
+``pressure``, ``pressure_filtered``
     L1, L2, Linf of P_sph(T_i) - P_i over the data points (T_i, P_i) with
-    T_i in [first data point, min(T_end, ``T_MAX``)], P_sph linearly
-    interpolated in the series (``interpolate_reference``); already divided by
-    rho0 g H, i.e. in units of the hydrostatic pressure of the column.  The
-    data are digitised scatter (unsorted, pre-impact noise of |P| up to 0.16,
-    an impact peak near T = 2.7 and a second one near T = 5.8 from the
-    plunging jet), so these norms also carry the experiment's own scatter.
+    T_i in [first data point, min(T_end, ``T_MAX``)], P_sph the sampled
+    (respectively the smoothed) series linearly interpolated at T_i
+    (``interpolate_reference``); ``points`` and ``T_range`` say what was
+    compared.  The data are digitised scatter (unsorted, pre-impact noise of
+    |P| up to 0.16, an impact peak near T = 2.7 and a second one near T = 5.8
+    from the plunging jet), so these norms carry the experiment's own scatter
+    too.  ``pressure_filtered`` L1 is the headline number.
 ``impact_onset``, ``impact_time``
-    T_sph - T_exp (``error``; ``Linf`` is its modulus) for the first time P
-    reaches ``IMPACT_THRESHOLD`` (onset) and for the first pressure peak: the
-    largest P within ``PEAK_WINDOW`` in T after the onset.  The same rule is
-    applied to the data (sorted by T): onset 2.512, peak 0.691 at T = 2.738.
+    T_sph - T_exp (``error``; ``Linf`` is its modulus) of the first time P
+    reaches ``IMPACT_THRESHOLD`` (onset) and of the first pressure peak: the
+    largest P within ``PEAK_WINDOW`` in T after the onset; from the smoothed
+    series.  The same rule on the data (sorted by T) gives the onset at
+    T = 2.512 and the peak 0.691 at T = 2.738.
 ``impact_peak``
-    ``ratio`` P_sph,peak / P_exp,peak of the first peak (``Linf`` is
-    |ratio - 1|).
+    ``ratio`` P_sph,peak / P_exp,peak of that first peak (``Linf`` is
+    |ratio - 1|), from the smoothed series; ``ratio_unfiltered`` from the
+    sampled one.
 ``pressure_series``
-    The SPH series ``{"T": [...], "P": [...]}``, every k-th sample so that at
-    most ``SERIES_POINTS`` are kept (not a norm).
+    ``{"T": [...], "P": [...], "P_filtered": [...]}``: the sampled and the
+    smoothed series, every k-th sample so that at most ``SERIES_POINTS`` are
+    kept (not a norm).
+``probe``
+    The probe's position and H (not a norm).
 
 An impact the run has not reached (or whose peak window it has not finished)
 is reported with ``None`` values and no norm.  A scene without what this needs
@@ -53,7 +76,7 @@ is reported with ``None`` values and no norm.  A scene without what this needs
 References
 ----------
 B. Buchner, Green water on ship-type offshore structures, PhD thesis, TU Delft
-(2002), appendix II; the digitised points of pysph's ``db_exp_data.py``.
+(2002), appendix II; the points as digitised in pysph's ``db_exp_data.py``.
 """
 from __future__ import annotations
 
@@ -65,17 +88,22 @@ from .. import kernels
 from ..diagnostics.norms import error_norms, interpolate_reference
 from ..reference.experiments import load
 
-__all__ = ["Comparison", "compare_series", "first_peak",
-           "SAMPLE_DT", "T_MAX", "IMPACT_THRESHOLD", "PEAK_WINDOW", "SERIES_POINTS"]
+__all__ = ["Comparison", "compare_series", "first_peak", "moving_average", "SAMPLE_DT",
+           "FILTER_WINDOW", "T_MAX", "IMPACT_THRESHOLD", "PEAK_WINDOW", "WET_FRACTION",
+           "SERIES_POINTS"]
 
 #: Sampling interval of the probe, in T = t sqrt(g/H).
 SAMPLE_DT = 0.01
+#: Width in T of the centred moving average of the smoothed series.
+FILTER_WINDOW = 0.1
 #: Last T compared (the data end at T = 7.36).
 T_MAX = 7.0
 #: P that marks the impact: above the data's pre-impact scatter (|P| <= 0.163).
 IMPACT_THRESHOLD = 0.25
-#: T after the onset within which the first peak is sought.
+#: Span in T after the onset searched for the first peak.
 PEAK_WINDOW = 0.5
+#: Share of a wetted probe's kernel sum below which the Shepard sum is not divided by.
+WET_FRACTION = 0.5
 #: Most samples kept in ``pressure_series``.
 SERIES_POINTS = 400
 
@@ -95,20 +123,38 @@ def first_peak(T, P, *, threshold=IMPACT_THRESHOLD, window=PEAK_WINDOW):
 
     Returns
     -------
-    tuple or None
-        ``(T_onset, T_peak, P_peak)``, or ``(T_onset, None, None)`` when the
-        series ends before ``T_onset + window``, or None without an onset.
+    tuple
+        ``(T_onset, T_peak, P_peak)``; ``T_peak`` and ``P_peak`` are None when
+        the series ends before ``T_onset + window``, and all three without an
+        onset.
     """
     T, P = np.asarray(T, float), np.asarray(P, float)
     above = np.flatnonzero(P >= threshold)
     if not len(above):
-        return None
+        return None, None, None
     onset = T[above[0]]
     if T[-1] < onset + window:
         return float(onset), None, None
     inside = np.flatnonzero((T >= onset) & (T <= onset + window))
     k = inside[np.argmax(P[inside])]
     return float(onset), float(T[k]), float(P[k])
+
+
+def moving_average(T, P, window=FILTER_WINDOW):
+    """Centred moving average of P over ``|T' - T| <= window / 2`` (fewer points at the ends).
+
+    Parameters
+    ----------
+    T, P : array_like
+        The series, sorted by T.
+    window : float
+        Full width of the average, in the units of T.
+    """
+    T, P = np.asarray(T, float), np.asarray(P, float)
+    lo = np.searchsorted(T, T - 0.5 * window, side="left")
+    hi = np.searchsorted(T, T + 0.5 * window, side="right")
+    total = np.concatenate([[0.0], np.cumsum(P)])
+    return (total[hi] - total[lo]) / (hi - lo)
 
 
 def compare_series(T, P, *, t_max=T_MAX):
@@ -124,32 +170,37 @@ def compare_series(T, P, *, t_max=T_MAX):
     Returns
     -------
     dict
-        ``pressure``, ``impact_onset``, ``impact_time``, ``impact_peak``,
-        ``pressure_series`` and ``reference``.
+        ``pressure``, ``pressure_filtered``, ``impact_onset``, ``impact_time``,
+        ``impact_peak``, ``pressure_series`` and ``reference``.
     """
     T, P = np.asarray(T, float), np.asarray(P, float)
+    smooth = moving_average(T, P)
     data = load(DATA).columns
     T_data, P_data = data["T"], data["P"]
     out = {"reference": REFERENCE}
     keep = (T_data >= T[0]) & (T_data <= min(T[-1], t_max))
-    if keep.any():
-        sph = interpolate_reference(T, P, T_data[keep])
-        out["pressure"] = {**error_norms(sph, P_data[keep]), "points": int(keep.sum()),
-                           "T_range": [float(T_data[keep].min()), float(T_data[keep].max())]}
-    else:  # the run ended before the first measured point
-        out["pressure"] = {"points": 0}
+    for name, series in (("pressure", P), ("pressure_filtered", smooth)):
+        if keep.any():
+            sph = interpolate_reference(T, series, T_data[keep])
+            out[name] = {**error_norms(sph, P_data[keep]), "points": int(keep.sum()),
+                         "T_range": [float(T_data[keep].min()), float(T_data[keep].max())]}
+        else:  # the run ended before the first measured point
+            out[name] = {"points": 0}
 
     order = np.argsort(T_data, kind="stable")
     onset_exp, time_exp, peak_exp = first_peak(T_data[order], P_data[order])
-    onset_sph, time_sph, peak_sph = first_peak(T, P) or (None, None, None)
+    onset_sph, time_sph, peak_sph = first_peak(T, smooth)
+    raw_peak = first_peak(T, P)[2]
     out["impact_onset"] = _difference(onset_sph, onset_exp)
     out["impact_time"] = _difference(time_sph, time_exp)
     out["impact_peak"] = {"P_sph": peak_sph, "P_reference": peak_exp,
-                          "ratio": None if peak_sph is None else peak_sph / peak_exp}
+                          "ratio": None if peak_sph is None else peak_sph / peak_exp,
+                          "ratio_unfiltered": None if raw_peak is None else raw_peak / peak_exp}
     if peak_sph is not None:
         out["impact_peak"]["Linf"] = abs(peak_sph / peak_exp - 1.0)
     stride = max(1, math.ceil(len(T) / SERIES_POINTS))
-    out["pressure_series"] = {"T": T[::stride].tolist(), "P": P[::stride].tolist()}
+    out["pressure_series"] = {"T": T[::stride].tolist(), "P": P[::stride].tolist(),
+                              "P_filtered": smooth[::stride].tolist()}
     return out
 
 
@@ -186,14 +237,24 @@ class Comparison:
         self.kernel = kernels.get(scene.kernel.name, 2)
         self.h = scene.kernel.h_over_dx * scene.dx
         self.radius = self.kernel.support * self.h
+        self.min_weight = WET_FRACTION * self._wetted_weight(scene.dx)
         self.time_scale = math.sqrt(self.g / self.H)     # T = t * time_scale
         self.pressure_scale = self.rho0 * self.g * self.H
         self.sample_dt = SAMPLE_DT / self.time_scale     # in seconds
-        self.next_sample = 0.0
         self.t, self.P = [], []
+        self._bin = 0                 # index of the sampling interval being filled
+        self._sums = [0.0, 0.0, 0.0]  # dt, t dt, p dt within it
+        self._t_last = 0.0
+
+    def _wetted_weight(self, dx):
+        """sum_j W_j dx^2 of the fluid lattice at rest filling x < x_w around the probe."""
+        n = int(math.ceil(self.radius / dx)) + 1
+        column, row = np.meshgrid(np.arange(n), np.arange(-n, n + 1))
+        r = dx * np.hypot(column, row)  # the probe is on the first row of fluid
+        return float(np.sum(self.kernel.w(r, self.h)) * dx ** 2)
 
     def probe_pressure(self, particles, fluid):
-        """Shepard average of the fluid pressure (gauge, in Pa) at the probe; 0 when dry."""
+        """Gauge pressure (Pa) at the probe from the fluid particles; 0 when dry."""
         x = particles["x"][fluid]
         # A box around the probe picks the few candidates without a neighbour search.
         near = fluid[np.all(np.abs(x - self.probe) < self.radius, axis=1)]
@@ -201,27 +262,38 @@ class Comparison:
             return 0.0
         r = np.linalg.norm(particles["x"][near] - self.probe, axis=1)
         weight = self.kernel.w(r, self.h) * particles["m"][near] / particles["rho"][near]
-        total = weight.sum()
-        if not total > 0.0:
-            return 0.0
-        return float(weight @ (particles["p"][near] - self.background) / total)
+        pressure = particles["p"][near] - self.background
+        return float(weight @ pressure / max(weight.sum(), self.min_weight))
 
     def observe(self, t, particles, fluid):
-        """Sample the probe at the first step at or after each sampling time."""
-        if t < self.next_sample * (1 - 1e-12):
+        """Read the probe; close the sampling interval when the step leaves it."""
+        dt, self._t_last = t - self._t_last, t
+        if dt <= 0.0:
             return
-        self.t.append(t)
-        self.P.append(self.probe_pressure(particles, fluid) / self.pressure_scale)
-        # The next sampling time after t, so a long step does not bunch samples.
-        self.next_sample = (math.floor(t / self.sample_dt * (1 + 1e-12)) + 1) * self.sample_dt
+        k = int(math.floor(t / self.sample_dt * (1 - 1e-12)))  # a step ending on an edge
+        if k > self._bin:                                     # belongs below it
+            self._close()
+            self._bin = k
+        p = self.probe_pressure(particles, fluid)
+        self._sums[0] += dt
+        self._sums[1] += t * dt
+        self._sums[2] += p * dt
+
+    def _close(self):
+        span, moment, impulse = self._sums
+        if span > 0.0:
+            self.t.append(moment / span)
+            self.P.append(impulse / span / self.pressure_scale)
+        self._sums = [0.0, 0.0, 0.0]
 
     @property
     def series(self):
-        """The sampled (T, P) so far, as arrays."""
+        """The samples closed so far, as arrays (T, P)."""
         return np.asarray(self.t) * self.time_scale, np.asarray(self.P)
 
     def errors(self, t, particles, fluid):
-        if not self.t or t > self.t[-1]:  # the final state, unless just sampled
+        self._close()  # the last, partial interval
+        if not self.t:  # no step observed: the state at t is the only sample
             self.t.append(t)
             self.P.append(self.probe_pressure(particles, fluid) / self.pressure_scale)
         T, P = self.series
