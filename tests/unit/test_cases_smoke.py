@@ -56,7 +56,8 @@ def test_renormalised_diffusion_vanishes_in_a_hydrostatic_column():
     rates = {}
     for variant in ("antuono2010", "molteni2009"):
         scene, terms = load_scene(ROOT / "cases" / "hydrostatic_tank_2d.toml", overrides=[
-            "dx=0.025", f"physics.density_diffusion.{variant}.delta=0.1",
+            "dx=0.025", "physics.density_diffusion={}",
+            f"physics.density_diffusion.{variant}.delta=0.1",
             "physics.eos.tait.gamma=1.0"])  # gamma = 1: the hydrostatic density is linear
         plan = make_plan(scene, terms)
         p = make_particles(scene, terms, plan)

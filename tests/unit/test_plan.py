@@ -145,13 +145,13 @@ def hydrostatic_plan():
 def test_hydrostatic_plan_has_wall_stage_and_fields():
     plan = hydrostatic_plan()
     assert plan.sets == ("fluid", "wall")
-    assert [s.slot for s in plan.stages] == ["density", "eos", "wall", "forces"]
+    assert [s.slot for s in plan.stages] == ["density_gradient", "density", "eos", "wall", "forces"]
     wall = next(s for s in plan.stages if s.slot == "wall")
     assert (wall.targets, wall.neighbours) == ("wall", "fluid")
     assert wall.terms == ("boundary.adami2012", "eos.tait")
     assert {"v_hat", "drho", "drho0"} <= set(plan.fields)
     assert "rho" in plan.evolved
-    assert dict(plan.left_out)["stages"] == ("density_gradient",)
+    assert dict(plan.left_out)["stages"] == ()
 
 
 def test_hydrostatic_halo_fields_cover_declared_neighbour_reads():
