@@ -14,8 +14,8 @@ p_b the equation of state's background pressure, so P is the gauge pressure.
 transducer is on the wall face, but the SPH fluid ends half a particle spacing
 before the face (the fluid particles nearest the wall sit there, on the
 lattice of the wall layers), so the probe is placed on that first row of
-fluid rather than on the wall's edge, where only half of its support could
-ever hold fluid.  Its pressure is the kernel-weighted (Shepard) average of the
+fluid rather than on the wall's edge, which no fluid particle reaches.  Its
+pressure is the kernel-weighted (Shepard) average of the
 fluid particles' pressures within the kernel support,
 
     p(x_probe) = sum_j p_j W_j V_j / max(sum_j W_j V_j, S_min),   V_j = m_j / rho_j,
@@ -32,13 +32,12 @@ probe with no fluid in its support reads 0 (dry wall).
 **The series.**  The probe is read after every step and averaged (weighted
 by dt) over each sampling interval of ``SAMPLE_DT`` in T, the sample placed at
 the interval's mean time: weakly compressible SPH carries acoustic pressure
-oscillations at the wall of a period near 0.015 in T, shorter than twice the
-sampling interval, which point samples would alias.  These oscillations come
-from the numerical sound speed (c0 ~ 10 sqrt(2 g H) instead of water's, so
-their time scale sqrt(g H) / c0 ~ 0.07 in T is artificial); the comparison
-therefore also uses the series smoothed by a centred moving average over
-``FILTER_WINDOW`` in T (1.4 sqrt(gH)/c0 at that c0), still short against the
-data's impact rise (~0.2 in T).
+oscillations, at the probe of periods near 0.015 in T, shorter than twice the
+sampling interval, which point samples would alias.  Their frequencies are
+artificial (the sound speed is the numerical c0 ~ 10 sqrt(2 g H), not water's;
+the acoustic time H / c0 is then about 0.07 in T), so the comparison also uses
+the series smoothed by a centred moving average over ``FILTER_WINDOW`` in T,
+about 1.4 H / c0, still short against the data's impact rise (~0.2 in T).
 
 **Errors** (:meth:`Comparison.errors`), all in units of rho0 g H for pressures
 and of T for times:
@@ -56,8 +55,10 @@ and of T for times:
     T_sph - T_exp (``error``; ``Linf`` is its modulus) of the first time P
     reaches ``IMPACT_THRESHOLD`` (onset) and of the first pressure peak: the
     largest P within ``PEAK_WINDOW`` in T after the onset; from the smoothed
-    series.  The same rule on the data (sorted by T) gives the onset at
-    T = 2.512 and the peak 0.691 at T = 2.738.
+    series; ``at_window_end`` is True when the largest P is the window's last
+    sample (a rising series without a peak of its own).  The same rule on the
+    data (sorted by T) gives the onset at T = 2.512 and the peak 0.691 at
+    T = 2.738.
 ``impact_peak``
     ``ratio`` P_sph,peak / P_exp,peak of that first peak (``Linf`` is
     |ratio - 1|), from the smoothed series; ``ratio_unfiltered`` from the
@@ -102,7 +103,7 @@ T_MAX = 7.0
 IMPACT_THRESHOLD = 0.25
 #: Span in T after the onset searched for the first peak.
 PEAK_WINDOW = 0.5
-#: Share of a wetted probe's kernel sum below which the Shepard sum is not divided by.
+#: Share of a wetted probe's kernel sum that the Shepard denominator never falls below.
 WET_FRACTION = 0.5
 #: Most samples kept in ``pressure_series``.
 SERIES_POINTS = 400
@@ -123,21 +124,27 @@ def first_peak(T, P, *, threshold=IMPACT_THRESHOLD, window=PEAK_WINDOW):
 
     Returns
     -------
-    tuple
-        ``(T_onset, T_peak, P_peak)``; ``T_peak`` and ``P_peak`` are None when
-        the series ends before ``T_onset + window``, and all three without an
-        onset.
+    dict
+        ``onset`` (T of the first P >= threshold), ``time`` and ``value`` of the
+        largest P within ``window`` after it, and ``at_window_end``: True when
+        that largest P is the window's last sample, i.e. the series is still
+        rising and has no peak of its own there.  Entries are None without an
+        onset; ``time``, ``value`` and ``at_window_end`` are None when the
+        series ends before ``onset + window``.
     """
     T, P = np.asarray(T, float), np.asarray(P, float)
+    found = dict(onset=None, time=None, value=None, at_window_end=None)
     above = np.flatnonzero(P >= threshold)
     if not len(above):
-        return None, None, None
+        return found
     onset = T[above[0]]
+    found["onset"] = float(onset)
     if T[-1] < onset + window:
-        return float(onset), None, None
+        return found
     inside = np.flatnonzero((T >= onset) & (T <= onset + window))
     k = inside[np.argmax(P[inside])]
-    return float(onset), float(T[k]), float(P[k])
+    found.update(time=float(T[k]), value=float(P[k]), at_window_end=bool(k == inside[-1]))
+    return found
 
 
 def moving_average(T, P, window=FILTER_WINDOW):
@@ -188,16 +195,17 @@ def compare_series(T, P, *, t_max=T_MAX):
             out[name] = {"points": 0}
 
     order = np.argsort(T_data, kind="stable")
-    onset_exp, time_exp, peak_exp = first_peak(T_data[order], P_data[order])
-    onset_sph, time_sph, peak_sph = first_peak(T, smooth)
-    raw_peak = first_peak(T, P)[2]
-    out["impact_onset"] = _difference(onset_sph, onset_exp)
-    out["impact_time"] = _difference(time_sph, time_exp)
-    out["impact_peak"] = {"P_sph": peak_sph, "P_reference": peak_exp,
-                          "ratio": None if peak_sph is None else peak_sph / peak_exp,
-                          "ratio_unfiltered": None if raw_peak is None else raw_peak / peak_exp}
-    if peak_sph is not None:
-        out["impact_peak"]["Linf"] = abs(peak_sph / peak_exp - 1.0)
+    exp = first_peak(T_data[order], P_data[order])
+    sph = first_peak(T, smooth)
+    raw_peak = first_peak(T, P)["value"]
+    out["impact_onset"] = _difference(sph["onset"], exp["onset"])
+    out["impact_time"] = {**_difference(sph["time"], exp["time"]),
+                          "at_window_end": sph["at_window_end"]}
+    out["impact_peak"] = {"P_sph": sph["value"], "P_reference": exp["value"],
+                          "ratio": None if sph["value"] is None else sph["value"] / exp["value"],
+                          "ratio_unfiltered": None if raw_peak is None else raw_peak / exp["value"]}
+    if sph["value"] is not None:
+        out["impact_peak"]["Linf"] = abs(sph["value"] / exp["value"] - 1.0)
     stride = max(1, math.ceil(len(T) / SERIES_POINTS))
     out["pressure_series"] = {"T": T[::stride].tolist(), "P": P[::stride].tolist(),
                               "P_filtered": smooth[::stride].tolist()}
@@ -270,8 +278,9 @@ class Comparison:
         dt, self._t_last = t - self._t_last, t
         if dt <= 0.0:
             return
-        k = int(math.floor(t / self.sample_dt * (1 - 1e-12)))  # a step ending on an edge
-        if k > self._bin:                                     # belongs below it
+        # A step ending on an interval's edge belongs to the interval below it.
+        k = int(math.floor(t / self.sample_dt * (1 - 1e-12)))
+        if k > self._bin:
             self._close()
             self._bin = k
         p = self.probe_pressure(particles, fluid)
@@ -292,6 +301,7 @@ class Comparison:
         return np.asarray(self.t) * self.time_scale, np.asarray(self.P)
 
     def errors(self, t, particles, fluid):
+        """The errors of the run's series (module docstring), with the probe's position."""
         self._close()  # the last, partial interval
         if not self.t:  # no step observed: the state at t is the only sample
             self.t.append(t)
