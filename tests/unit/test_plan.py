@@ -17,33 +17,11 @@ from sphmpi.initial import make_particles
 from sphmpi.plan import make_plan
 from sphmpi.scene import load_scene, parse_scene
 
+from scenes import INVISCID_PHYSICS, periodic_square
+
 CASES = Path(__file__).resolve().parents[2] / "cases"
 
-INVISCID_PERIODIC = """\
-name = "inviscid_periodic"
-dimension = 2
-dx = 0.1
-
-[domain]
-lower = [0.0, 0.0]
-upper = [1.0, 1.0]
-periodic = [0, 1]
-
-[fluid]
-boxes = [{ lower = [0.0, 0.0], upper = [1.0, 1.0] }]
-initial = "taylor_green"
-
-[physics.eos.linear]
-rho0 = 1.0
-c0 = 10.0
-
-[physics.density.summation]
-
-[physics.pressure.symmetric]
-
-[time]
-t_end = 0.1
-"""
+INVISCID_PERIODIC = periodic_square("inviscid_periodic", INVISCID_PHYSICS)
 
 ABSENT_TERMS = {"viscosity.monaghan1992", "viscosity.morris1997", "boundary.adami2012",
                 "body_force.gravity", "density.continuity", "density_diffusion.molteni2009"}

@@ -14,31 +14,16 @@ from sphmpi.config import ConfigError
 from sphmpi.scene import HealthOptions, IntegratorOptions, KernelOptions, OutputOptions, \
     load_scene, parse_scene
 
+from scenes import periodic_square
+
 # A small valid periodic scene (inviscid Taylor-Green-like).
-VALID = """\
-name = "tiny"
-dimension = 2
-dx = 0.1
-
-[domain]
-lower = [0.0, 0.0]
-upper = [1.0, 1.0]
-periodic = [0, 1]
-
-[fluid]
-boxes = [{ lower = [0.0, 0.0], upper = [1.0, 1.0] }]
-initial = "taylor_green"
-
+VALID = periodic_square("tiny", """\
 [physics.eos.linear]
 c0 = 10.0
 
 [physics.density.summation]
 
-[physics.pressure.symmetric]
-
-[time]
-t_end = 0.1
-"""
+[physics.pressure.symmetric]""")
 
 # Seven independent mistakes, one of each kind; (dotted key, words the message must hold).
 BROKEN = """\

@@ -14,42 +14,13 @@ import pytest
 
 from sphmpi.scene import load_scene
 
-SCENE = """\
-name = "tg_layer"
-dimension = 2
-dx = 0.05
-reference = "taylor_green"
+from scenes import INVISCID_PHYSICS, periodic_square
 
-[domain]
-lower = [0.0, 0.0]
-upper = [1.0, 1.0]
-periodic = [0, 1]
-
-[kernel]
-name = "quintic_spline"
-h_over_dx = 1.0
-
-[fluid]
-boxes = [{ lower = [0.0, 0.0], upper = [1.0, 1.0] }]
-initial = "taylor_green"
-
-[physics.eos.linear]
-rho0 = 1.0
-c0 = 10.0
-
-[physics.density.summation]
-
-[physics.pressure.symmetric]
+SCENE = periodic_square("taylor_green_small", INVISCID_PHYSICS + """
 
 [physics.viscosity.morris1997]
-nu = 0.01
-
-[time]
-t_end = 2.0
-
-[output]
-interval = 0.5
-"""
+nu = 0.01""", dx=0.05, top='reference = "taylor_green"\n\n[kernel]\nname = "quintic_spline"\nh_over_dx = 1.0\n',
+    t_end=2.0, tail="\n[output]\ninterval = 0.5\n")
 STEPS = 3
 BASE = ["dx=0.1"]
 CHANGED = ["dx=0.1", "physics.eos.linear.c0=12"]
