@@ -122,7 +122,20 @@ def build_parser():
 
 
 def main(argv=None):
+    from sphmpi.parallel.comm import install_abort_on_error, world
+
+    comm = world()
+    install_abort_on_error(comm)  # one rank's exception ends the whole job
     args = build_parser().parse_args(argv)
+    if comm.size > 1:
+        if args.command == "run":
+            if comm.rank == 0:
+                print(f"sphmpi: run was started on {comm.size} MPI ranks, but this version "
+                      "runs a scene on one rank only (the distributed layer is not in yet); "
+                      "start it without mpiexec", file=sys.stderr)
+            return EXIT_INVALID
+        if comm.rank != 0:  # the other commands only print: once is enough
+            return 0
     return args.func(args)
 
 

@@ -18,6 +18,10 @@ FORBIDDEN = {
     "interpolation.py": {"mpi4py", "h5py", "meshio", "sphmpi.parallel"},
     "config.py": {"numba", "mpi4py", "h5py", "meshio"},
     "reference": {"numba", "mpi4py", "h5py", "meshio", "sphmpi.parallel"},
+    "parallel": {"sphmpi.physics", "sphmpi.codegen", "sphmpi.io", "sphmpi.driver", "h5py",
+                 "meshio", "numba"},
+    "physics": {"mpi4py", "h5py", "meshio", "numba", "sphmpi.parallel", "sphmpi.codegen",
+                "sphmpi.driver"},
 }
 
 
