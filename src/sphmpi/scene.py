@@ -229,9 +229,6 @@ def _consistency(scene, terms, source):
         problems.append(Problem(source, "wall", "a boundary term is named but there are no walls"))
     if scene.fluid.initial == "hydrostatic" and "body_force" not in families:
         problems.append(Problem(source, "fluid.initial", "'hydrostatic' needs a body force"))
-    if "transport.adami2013" in keys and scene.integrator.scheme != "kdk":
-        problems.append(Problem(source, "integrator.scheme",
-                                "the transport velocity needs the kdk integrator"))
     if "density_diffusion" in families and "density.continuity" not in keys:
         problems.append(Problem(source, "physics.density_diffusion",
                                 "density diffusion needs density.continuity"))
