@@ -5,7 +5,6 @@ import textwrap
 import time
 from pathlib import Path
 
-import pytest
 
 from sphmpi.parallel.comm import SerialComm, launched_by_mpi, world
 from sphmpi.parallel.launch import mpi_flavour, mpiexec_command
