@@ -50,7 +50,7 @@ def test_renormalised_diffusion_vanishes_in_a_hydrostatic_column():
 
     from sphmpi.codegen.solver import compile_plan
     from sphmpi.diagnostics.timers import PhaseTimers
-    from sphmpi.driver import Solver, State
+    from sphmpi.solver import Solver, State
     from sphmpi.initial import make_particles
     from sphmpi.plan import constant_values, make_plan
     from sphmpi.scene import load_scene

@@ -222,7 +222,7 @@ def test_nan_survives_the_fastmath_stages_and_the_monitor_catches_it(cache_dir, 
     from sphmpi.codegen.solver import compile_plan, render
     from sphmpi.diagnostics import health
     from sphmpi.diagnostics.timers import PhaseTimers
-    from sphmpi.driver import Solver, State
+    from sphmpi.solver import Solver, State
     from sphmpi.initial import make_particles
     from sphmpi.integrators.updates import axpy
     from sphmpi.plan import constant_values, make_plan

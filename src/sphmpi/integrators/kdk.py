@@ -21,7 +21,7 @@ from .updates import axpy, copy
 
 
 def step(state, solver, dt):
-    """Advance ``state`` (a :class:`~sphmpi.driver.State`) by dt with ``solver``'s rates."""
+    """Advance ``state`` (a :class:`~sphmpi.solver.State`) by dt with ``solver``'s rates."""
     p, idx = state.particles, state.fluid
     density = "drho" in state.evolved_rates
     axpy(idx, p["v"], 1.0, p["a"], 0.5 * dt)
