@@ -18,6 +18,7 @@ FORBIDDEN = {
     "interpolation.py": {"mpi4py", "h5py", "meshio", "sphmpi.parallel"},
     "config.py": {"numba", "mpi4py", "h5py", "meshio"},
     "reference": {"numba", "mpi4py", "h5py", "meshio", "sphmpi.parallel"},
+    "solver.py": {"mpi4py", "h5py", "meshio", "sphmpi.io", "sphmpi.driver", "sphmpi.physics"},
     "parallel": {"sphmpi.physics", "sphmpi.codegen", "sphmpi.io", "sphmpi.driver", "h5py",
                  "meshio", "numba"},
     "physics": {"mpi4py", "h5py", "meshio", "numba", "sphmpi.parallel", "sphmpi.codegen",
