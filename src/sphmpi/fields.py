@@ -90,6 +90,3 @@ class ParticleSet:
         """Reorder every field by ``order`` (new position k holds old particle order[k])."""
         for name, a in self.arrays.items():
             self.arrays[name] = np.ascontiguousarray(a[order])
-
-    def nbytes(self):
-        return sum(a.nbytes for a in self.arrays.values())

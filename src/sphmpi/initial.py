@@ -8,6 +8,7 @@ import numpy as np
 
 from . import geometry, kernels
 from .fields import FLUID, WALL, ParticleSet
+from .reference.hydrostatic import tait_density
 from .reference.taylor_green import taylor_green
 
 __all__ = ["make_particles"]
@@ -17,10 +18,7 @@ def _density_from_gauge_pressure(p, eos):
     """Invert the scene's equation of state (a TermChoice of family eos) for p - p_b."""
     q = eos.params
     if eos.variant == "tait":
-        base = p * q.gamma / (q.rho0 * q.c0 ** 2) + 1.0
-        if np.any(base <= 0.0):
-            raise ValueError("the initial pressure is below the Tait law's cavitation limit")
-        return q.rho0 * base ** (1.0 / q.gamma)
+        return tait_density(p, rho0=q.rho0, c0=q.c0, gamma=q.gamma)
     return q.rho0 + p / q.c0 ** 2
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..diagnostics.norms import error_norms
+from ..reference.hydrostatic import hydrostatic_pressure
 
 
 class Comparison:
@@ -24,7 +25,7 @@ class Comparison:
 
     def errors(self, t, particles, fluid):
         height = particles["x"][fluid] @ self.up - self.bottom
-        exact = self.rho0 * self.g * (self.depth - height)
+        exact = hydrostatic_pressure(height, H=self.depth, rho0=self.rho0, g=self.g)
         speed = np.linalg.norm(particles["v"][fluid], axis=1)
         return {"pressure": error_norms(particles["p"][fluid], exact,
                                         scale=self.rho0 * self.g * self.depth),

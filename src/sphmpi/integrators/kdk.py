@@ -27,7 +27,7 @@ def step(state, solver, dt):
     axpy(idx, p["v"], 1.0, p["a"], 0.5 * dt)
     if density:
         solver.density_rate(state)          # at x^n, v^{n+1/2}
-        axpy(idx, p["drho0"], 0.0, p["drho"], 1.0)
+        copy(idx, p["drho0"], p["drho"])
     drift = p["v"]
     if "v_adv" in p:
         copy(idx, p["v_adv"], p["v"])
