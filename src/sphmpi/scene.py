@@ -135,6 +135,18 @@ class HealthOptions:
 
 
 @dataclass(frozen=True)
+class ParallelOptions:
+    """Distribution over MPI ranks and Numba threads (results do not depend on either)."""
+
+    threads: int = option(1, doc="Numba threads per rank (prange over target particles)",
+                          ge=1)
+    rebalance_threshold: float = option(
+        1.2, doc="rebalance when the max/mean of the ranks' compute time exceeds this", ge=1.0)
+    rebalance_interval: int = option(
+        50, doc="steps between measurements of the load imbalance", ge=1)
+
+
+@dataclass(frozen=True)
 class Scene:
     """A complete scene."""
 
@@ -150,6 +162,7 @@ class Scene:
     integrator: IntegratorOptions = option(IntegratorOptions(), doc="time integrator")
     output: OutputOptions = option(OutputOptions(), doc="snapshots")
     health: HealthOptions = option(HealthOptions(), doc="health monitor")
+    parallel: ParallelOptions = option(ParallelOptions(), doc="ranks and threads")
     reference: str | None = option(None, doc="reference solution the run is compared with",
                                    choices=REFERENCES)
 
