@@ -29,7 +29,8 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-__all__ = ["Grid", "CellList", "make_grid", "build_cells", "neighbour_pairs", "count_pairs"]
+__all__ = ["Grid", "CellList", "make_grid", "aligned_grid", "cell_edges", "build_cells",
+           "neighbour_pairs", "count_pairs"]
 
 
 class Grid(NamedTuple):
@@ -80,6 +81,62 @@ class CellList:
         return out
 
 
+def cell_edges(radius, lower, upper, periodic, reach, dim):
+    """Cell edge per axis: ``radius / reach``, or on a periodic axis the period over
+    the whole number of cells it holds (at least ``2 reach + 1``)."""
+    edges = []
+    for axis in range(dim):
+        base = radius / reach
+        if axis in periodic:
+            period = float(upper[axis]) - float(lower[axis])
+            n = int(math.floor(period / base * (1.0 + 1e-12)))
+            if n < 2 * reach + 1:
+                raise ValueError(
+                    f"periodic axis {axis}: period {period:g} is shorter than "
+                    f"{(2 * reach + 1) / reach:g} search radii ({radius:g}); "
+                    "enlarge the domain or reduce h")
+            edges.append(period / n)
+        else:
+            edges.append(base)
+    return edges
+
+
+def _cover(coords, origin, edge):
+    """(offset, ncell) of the cells of edge ``edge`` anchored at ``origin`` holding ``coords``."""
+    if not len(coords):
+        return 0, 1
+    first = int(math.floor((coords.min() - origin) / edge))
+    last = int(math.floor((coords.max() - origin) / edge))
+    return first, last - first + 1
+
+
+def aligned_grid(x, origin, edge, reach):
+    """A non-periodic grid with the given global ``origin`` and ``edge`` per axis, just
+    covering the points ``x`` (owned, halo and image particles of one rank).
+
+    Ranks that build their grids this way agree on every cell they share.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    dim = x.shape[1]
+    o, e = np.zeros(3), np.ones(3)
+    offset, ncell = np.zeros(3, dtype=np.int64), np.ones(3, dtype=np.int64)
+    reach_axes = np.zeros(3, dtype=np.int64)
+    for axis in range(dim):
+        o[axis], e[axis], reach_axes[axis] = origin[axis], edge[axis], reach
+        offset[axis], ncell[axis] = _cover(x[:, axis], o[axis], e[axis])
+    _check_size(int(np.prod(ncell)), x.shape[0])
+    return Grid(tuple(map(float, o)), tuple(map(float, e)), (0.0, 0.0, 0.0),
+                tuple(map(int, offset)), tuple(map(int, ncell)), tuple(map(int, reach_axes)),
+                (0, 0, 0))
+
+
+def _check_size(total, n):
+    if total > 16 * max(n, 1) + 1_000_000:
+        raise ValueError(
+            f"the cell grid would need {total} cells for {n} particles; "
+            "the particles are spread over a region far larger than the search radius")
+
+
 def make_grid(x, radius, lower=None, upper=None, periodic=(), reach=2):
     """The grid for searching ``radius`` around the points ``x`` of shape (n, dim).
 
@@ -125,18 +182,13 @@ def make_grid(x, radius, lower=None, upper=None, periodic=(), reach=2):
     ncell = np.ones(3, dtype=np.int64)
     reach_axes = np.zeros(3, dtype=np.int64)
     flags = np.zeros(3, dtype=np.int64)
-    base_edge = radius / reach
+    edges = cell_edges(radius, lower, upper, periodic, reach, dim)
     for axis in range(dim):
         reach_axes[axis] = reach
         if axis in periodic:
             lo, hi = float(lower[axis]), float(upper[axis])
             period = hi - lo
-            n = int(math.floor(period / base_edge * (1.0 + 1e-12)))
-            if n < 2 * reach + 1:
-                raise ValueError(
-                    f"periodic axis {axis}: period {period:g} is shorter than "
-                    f"{(2 * reach + 1) / reach:g} search radii ({radius:g}); "
-                    "enlarge the domain or reduce h")
+            n = int(round(period / edges[axis]))
             coords = x[:, axis]
             outside = (coords < lo) | (coords >= hi)
             if outside.any():
@@ -144,25 +196,16 @@ def make_grid(x, radius, lower=None, upper=None, periodic=(), reach=2):
                 raise ValueError(
                     f"particle {i} lies outside the period [{lo:g}, {hi:g}) on axis "
                     f"{axis}: {coords[i]!r} (wrap positions before building cells)")
-            origin[axis], edge[axis], length[axis] = lo, period / n, period
+            origin[axis], edge[axis], length[axis] = lo, edges[axis], period
             ncell[axis], flags[axis] = n, 1
         else:
             if lower is not None:
                 origin[axis] = float(lower[axis])
             elif x.shape[0]:
                 origin[axis] = float(x[:, axis].min())
-            edge[axis] = base_edge
-            if x.shape[0]:
-                first = int(math.floor((x[:, axis].min() - origin[axis]) / base_edge))
-                last = int(math.floor((x[:, axis].max() - origin[axis]) / base_edge))
-            else:
-                first = last = 0
-            offset[axis], ncell[axis] = first, last - first + 1
-    total = int(np.prod(ncell))
-    if total > 16 * max(x.shape[0], 1) + 1_000_000:
-        raise ValueError(
-            f"the cell grid would need {total} cells for {x.shape[0]} particles; "
-            "the particles are spread over a region far larger than the search radius")
+            edge[axis] = edges[axis]
+            offset[axis], ncell[axis] = _cover(x[:, axis], origin[axis], edge[axis])
+    _check_size(int(np.prod(ncell)), x.shape[0])
     return Grid(tuple(map(float, origin)), tuple(map(float, edge)), tuple(map(float, length)),
                 tuple(map(int, offset)), tuple(map(int, ncell)), tuple(map(int, reach_axes)),
                 tuple(map(int, flags)))

@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import sys
 from pathlib import Path
 
@@ -53,19 +55,29 @@ def _plan(args):
     return 0
 
 
-def _run(args):
+def _run(args, comm):
     from sphmpi.driver import run
 
-    loaded = _load(args)
+    loaded = _load(args) if comm.rank == 0 else None
+    # Every rank reads the scene; only rank 0 reports its problems.
+    if comm.rank != 0:
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+            loaded = _load(args)
+    if comm.size > 1 and comm.min(0.0 if loaded is None else 1.0) == 0.0:
+        return EXIT_INVALID
     if loaded is None:
         return EXIT_INVALID
     scene, terms = loaded
     out = args.out if args.out is not None else Path("out") / scene.name
     try:
-        status, _ = run(scene, terms, out, max_steps=args.max_steps, quiet=args.quiet,
-                        scene_dir=Path(args.scene).resolve().parent)
+        status, _ = run(scene, terms, out, comm=comm, max_steps=args.max_steps,
+                        quiet=args.quiet, scene_dir=Path(args.scene).resolve().parent)
     except ValueError as err:  # bad input found while setting up (geometry, files)
-        print(f"sphmpi: {err}", file=sys.stderr)
+        print(f"sphmpi: {err}" if comm.size == 1 else f"sphmpi [rank {comm.rank}]: {err}",
+              file=sys.stderr)
+        if comm.size > 1:  # the other ranks may be waiting in a collective
+            sys.stderr.flush()
+            comm.abort(EXIT_INVALID)
         return EXIT_INVALID
     return status
 
@@ -108,7 +120,7 @@ def build_parser():
         p.set_defaults(func=func)
         return p
 
-    run_p = scene_command("run", "run a scene", _run)
+    run_p = scene_command("run", "run a scene (under mpiexec: on all its ranks)", None)
     run_p.add_argument("--out", type=Path, help="output folder (default out/<scene name>)")
     run_p.add_argument("--max-steps", type=int, help="stop after N steps (final snapshot kept)")
     run_p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -127,15 +139,10 @@ def main(argv=None):
     comm = world()
     install_abort_on_error(comm)  # one rank's exception ends the whole job
     args = build_parser().parse_args(argv)
-    if comm.size > 1:
-        if args.command == "run":
-            if comm.rank == 0:
-                print(f"sphmpi: run was started on {comm.size} MPI ranks, but this version "
-                      "runs a scene on one rank only (the distributed layer is not in yet); "
-                      "start it without mpiexec", file=sys.stderr)
-            return EXIT_INVALID
-        if comm.rank != 0:  # the other commands only print: once is enough
-            return 0
+    if args.command == "run":
+        return _run(args, comm)
+    if comm.rank != 0:  # the other commands only print: once is enough
+        return 0
     return args.func(args)
 
 

@@ -90,3 +90,16 @@ class ParticleSet:
         """Reorder every field by ``order`` (new position k holds old particle order[k])."""
         for name, a in self.arrays.items():
             self.arrays[name] = np.ascontiguousarray(a[order])
+        self.n = len(order)
+
+    def take(self, index, extra=0):
+        """Keep the particles ``index`` (in that order), followed by ``extra`` zeroed ones."""
+        for name, a in self.arrays.items():
+            out = np.zeros((len(index) + extra,) + a.shape[1:], dtype=a.dtype)
+            out[:len(index)] = a[index]
+            self.arrays[name] = out
+        self.n = len(index) + extra
+
+    def resize(self, n):
+        """Keep the first ``min(n, self.n)`` particles; new ones are zeroed."""
+        self.take(np.arange(min(n, self.n)), extra=max(n - self.n, 0))

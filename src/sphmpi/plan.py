@@ -27,7 +27,14 @@ DT_BOUNDS = ("acoustic", "force", "viscous")
 
 @dataclass(frozen=True)
 class Stage:
-    """One generated slot: a gather sweep (neighbours set) or a per-particle map."""
+    """One generated slot: a gather sweep (neighbours set) or a per-particle map.
+
+    ``halo_fields`` must be valid on halo particles before the stage runs: what a
+    sweep reads on neighbours, or the inputs of a per-particle map, which runs on
+    the halo too (so its outputs are recomputed there instead of sent).
+    ``produces`` is what the stage changes on its targets: its accumulated
+    ``writes`` and the fields its final lines set directly.
+    """
 
     slot: str
     targets: str
@@ -35,6 +42,7 @@ class Stage:
     terms: tuple[str, ...]
     writes: tuple[str, ...]
     halo_fields: tuple[str, ...]
+    produces: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -77,7 +85,7 @@ class Plan:
         for s in self.stages:
             over = f"over {s.neighbours} neighbours" if s.neighbours else "per particle"
             lines.append(f"    {s.slot:<8} {s.targets} targets, {over}; terms "
-                         f"{', '.join(s.terms)}; writes {', '.join(s.writes) or '-'}; "
+                         f"{', '.join(s.terms)}; produces {', '.join(s.produces) or '-'}; "
                          f"halo fields {', '.join(s.halo_fields) or '-'}")
         lines.append("  left out:")
         for what, names in self.left_out:
@@ -120,16 +128,17 @@ def make_plan(scene, terms):
         members = [(key, term) for key, term in zip(keys, declared) if slot in term.slots]
         if not members and slot != "forces":
             continue
-        writes, halo = [], {"x"} if neighbours else set()
+        writes, sets, halo = [], [], {"x"} if neighbours else set()
         for _, term in members:
             snippet = term.slots[slot]
             writes += [w for w in snippet.writes if w not in writes]
-            if neighbours:
-                halo |= _reads(snippet, has_walls)
+            sets += [s for s in snippet.sets if s not in sets]
+            halo |= _reads(snippet, has_walls) if neighbours else set(snippet.reads_i)
         if has_walls and (neighbours == "fluid" or slot == "forces"):
             halo.add("kind")
+        produces = tuple(dict.fromkeys(writes + sets + (["nbrs"] if slot == "forces" else [])))
         stages.append(Stage(slot, targets, neighbours, tuple(k for k, _ in members),
-                            tuple(writes), tuple(sorted(halo))))
+                            tuple(writes), tuple(sorted(halo)), produces))
     fields.update(f for s in stages for f in s.halo_fields)
 
     ordered_fields = tuple(f for f in FIELDS if f in fields)

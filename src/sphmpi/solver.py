@@ -1,9 +1,15 @@
-"""The rates of a Plan: cell list, particle order and the generated stages.
+"""The rates of a Plan: halo, cell list, particle order and the generated stages.
 
 :class:`State` is where a run stands; :class:`Solver` evaluates the rates of the
-current positions (sorting the particles into cells first), the density stages
-alone, the periodic wrap and the time step.  Integrators drive it; it knows no
-time loop and no output.
+current positions (halo and cell sort first), the density stages alone, the
+periodic wrap and the time step.  Integrators drive it; it knows no time loop
+and no output.  The distribution it is given (:mod:`sphmpi.parallel`) owns the
+halo; the stages only ever see owned particles followed by halo copies.
+
+Halo fields are kept valid lazily: the build sends the first sweep's inputs;
+before each later stage the fields it needs that an earlier stage (or the
+integrator) changed since are sent again.  Per-particle stages (the equation of
+state) also run on the halo fluid, so their outputs are recomputed there.
 """
 from __future__ import annotations
 
@@ -12,10 +18,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .cells import build_cells, make_grid
+from .cells import aligned_grid, build_cells
 from .diagnostics.timers import PhaseTimers
 from .fields import FLUID
 from .integrators.updates import wrap as wrap_positions
+from .parallel.comm import SerialComm
+from .parallel.distribution import Distribution
 from .timestep import bound, signal_and_force
 
 __all__ = ["State", "Solver"]
@@ -27,8 +35,9 @@ class State:
 
     particles: object
     evolved_rates: tuple
-    fluid: np.ndarray = None
-    wall: np.ndarray = None
+    fluid: np.ndarray = None      # owned fluid particles
+    wall: np.ndarray = None       # owned wall particles
+    halo_fluid: np.ndarray = None
     t: float = 0.0
     step: int = 0
     dt: float = 0.0
@@ -43,10 +52,12 @@ class Solver:
     module: object
     constants: np.ndarray
     timers: PhaseTimers
+    distribution: object = None   # sphmpi.parallel Distribution; None: one rank, built here
     grid: object = None
     cells: object = None
     reach: int = 2
     guard: object = None      # called with the state before the cell list is built
+    fresh: set = field(default_factory=set)   # fields valid on the halo right now
     lower: np.ndarray = field(init=False)
     period: np.ndarray = field(init=False)
 
@@ -59,6 +70,13 @@ class Solver:
         self.h = self.scene.kernel.h_over_dx * self.scene.dx
         self.radius = self.plan.support * self.h
         self.upper = upper
+        sweeps = [s for s in self.plan.stages if s.neighbours]
+        first = sweeps[0].halo_fields if sweeps else ()
+        self.build_fields = tuple(f for f in self.plan.fields
+                                  if f in {"id", "kind", "x", *first})
+        # Fields an integrator changes between stage runs (x only before a rebuild).
+        self.integrated = ({f for f in self.plan.evolved if f != "x"}
+                           | ({"v_adv"} & set(self.plan.fields)))
 
     def rates(self, state, after_density=None):
         """Sort into cells (reordering the particles) and run every stage.
@@ -71,36 +89,59 @@ class Solver:
         p = state.particles
         if self.guard is not None and state.fluid is not None:
             self.guard(state)
+        if self.distribution is None:
+            self.distribution = Distribution.start(
+                SerialComm(), p, lower=self.lower, upper=self.upper, periodic=self.plan.periodic,
+                radius=self.radius, reach=self.reach)
+        dist = self.distribution
+        with self.timers.phase("halo"):
+            dist.prepare(p, self.build_fields)
+            self.fresh = set(self.build_fields)
         with self.timers.phase("neighbour_search"):
-            self.grid = make_grid(p["x"], self.radius, self.lower, self.upper,
-                                  self.plan.periodic, self.reach)
+            space = dist.space
+            self.grid = aligned_grid(p["x"], space.origin, space.edge, self.reach)
             self.cells = build_cells(p["x"], self.grid, p["id"])
             p.permute(self.cells.order)
-            kind = p["kind"]
-            state.fluid = np.flatnonzero(kind == FLUID)
-            state.wall = np.flatnonzero(kind != FLUID)
+            dist.reorder(self.cells.order)
+            fluid, owned = p["kind"] == FLUID, dist.owned
+            state.fluid = np.flatnonzero(fluid & owned)
+            state.wall = np.flatnonzero(~fluid & owned)
+            state.halo_fluid = np.flatnonzero(fluid & ~owned)
         for stage in self.plan.stages:
             self._run_stage(state, stage)
             if stage.slot == "density" and after_density is not None:
                 after_density()
+                self.fresh -= self.integrated
 
     def density_rate(self, state):
-        """The density stages alone, on the current cell list and particle order."""
+        """The density stages alone, on the current cell list and particle order.
+
+        The integrator may have changed v (and the density) since the last
+        stage, but not the positions: those only change before :meth:`rates`.
+        """
+        self.fresh -= self.integrated
         for stage in self.plan.stages:
             if stage.slot in ("density_gradient", "density"):
                 self._run_stage(state, stage)
 
     def _run_stage(self, state, stage):
         p = state.particles
+        stale = [f for f in stage.halo_fields if f not in self.fresh]
+        if stale:
+            with self.timers.phase("halo"):
+                self.distribution.halo.refresh(p, stale)
+            self.fresh.update(stale)
         arrays = [p[f] for f in self.plan.fields]
-        targets = state.fluid if stage.targets == "fluid" else state.wall
         fn = getattr(self.module, stage.slot)
         with self.timers.phase(stage.slot):
-            if stage.neighbours is None:
-                fn(targets, self.constants, *arrays)
+            if stage.neighbours is None:  # per-particle: on the halo too
+                fn(np.concatenate((state.fluid, state.halo_fluid)), self.constants, *arrays)
+                self.fresh.update(stage.produces)
             else:
+                targets = state.fluid if stage.targets == "fluid" else state.wall
                 fn(targets, p["x"], self.grid, self.cells.cell_start, self.h,
                    self.constants, *arrays)
+                self.fresh.difference_update(stage.produces)
 
     def wrap(self, state):
         if self.plan.periodic:
@@ -112,6 +153,8 @@ class Solver:
         p = state.particles
         cs = p["cs"] if "cs" in p else np.zeros(0)
         signal, accel = signal_and_force(state.fluid, cs, p["v"], p["a"])
+        comm = self.distribution.comm   # maxima: exact, whatever the rank count
+        signal, accel = comm.max_array([signal, accel])
         nu = next((t.params.nu for t in terms if t.key == "viscosity.morris1997"), math.inf)
         return bound(self.plan.dt_bounds, h=self.h, time=self.scene.time, signal=signal,
                      accel=accel, nu=nu)

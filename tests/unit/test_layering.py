@@ -19,8 +19,8 @@ FORBIDDEN = {
     "config.py": {"numba", "mpi4py", "h5py", "meshio"},
     "reference": {"numba", "mpi4py", "h5py", "meshio", "sphmpi.parallel"},
     "solver.py": {"mpi4py", "h5py", "meshio", "sphmpi.io", "sphmpi.driver", "sphmpi.physics"},
-    "parallel": {"sphmpi.physics", "sphmpi.codegen", "sphmpi.io", "sphmpi.driver", "h5py",
-                 "meshio", "numba"},
+    "parallel": {"sphmpi.physics", "sphmpi.codegen", "sphmpi.io", "sphmpi.driver",
+                 "sphmpi.solver", "sphmpi.plan", "h5py", "meshio"},
     "physics": {"mpi4py", "h5py", "meshio", "numba", "sphmpi.parallel", "sphmpi.codegen",
                 "sphmpi.driver"},
 }

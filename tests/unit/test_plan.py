@@ -136,8 +136,10 @@ def test_hydrostatic_halo_fields_cover_declared_neighbour_reads():
     """Each sweep's halo fields hold x and every field its terms declare they read on j."""
     plan = hydrostatic_plan()
     for stage in plan.stages:
-        if stage.neighbours is None:
-            assert stage.halo_fields == ()
+        if stage.neighbours is None:  # a per-particle map runs on the halo: its inputs
+            inputs = {f for key in stage.terms
+                      for f in registry.load_term(*key.split(".")).slots[stage.slot].reads_i}
+            assert stage.halo_fields == tuple(sorted(inputs)) == ("rho",)
             continue
         reads = {"x"}
         for key in stage.terms:

@@ -132,8 +132,10 @@ def test_run_card_has_the_required_keys(runs):
     assert "failure" not in c
     for key in ("wall_time_s", "particle_steps_per_s"):
         assert isinstance(c[key], float) and math.isfinite(c[key]) and c[key] >= 0.0
-    assert {"density", "eos", "forces", "neighbour_search"} <= set(c["phases"])
-    assert all(v >= 0.0 for v in c["phases"].values())
+    assert {"density", "eos", "forces", "neighbour_search", "halo"} <= set(c["phases"])
+    # per phase: min, mean and max over the ranks (one here)
+    assert all(0.0 <= v["min"] <= v["mean"] <= v["max"] for v in c["phases"].values())
+    assert c["ranks"] == 1 and c["halo_fraction"] > 0.0  # periodic images are halo too
     assert {"L1", "L2", "Linf"} <= set(c["errors"]["velocity"])
     assert "mass_drift" in c["conservation"] and len(c["conservation"]["momentum"]) == 2
 

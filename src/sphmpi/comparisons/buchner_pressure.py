@@ -223,6 +223,8 @@ def _difference(sph, reference):
 class Comparison:
     """Buchner wall-pressure comparison of one scene (see the module docstring)."""
 
+    observes = ("x", "m", "rho", "p")  # the fields observe() reads, gathered after every step
+
     def __init__(self, scene, terms):
         if scene.dimension != 2:
             raise ValueError("the buchner_pressure comparison is 2-D")

@@ -62,6 +62,8 @@ def _face(blocks, side, axis, upper):
 class Comparison:
     """Ghia cavity comparison of one scene (see the module docstring)."""
 
+    observes = ("x", "v", "m", "rho")  # the fields observe() reads, gathered after every step
+
     def __init__(self, scene, terms):
         if scene.dimension != 2:
             raise ValueError("the cavity_ghia comparison needs a 2-D scene")

@@ -26,6 +26,10 @@ _WINDOW = 0.15
 
 
 class Comparison:
+    """Surge-front comparison of one scene (see the module docstring)."""
+
+    observes = ("x",)  # the fields observe() reads, gathered after every step
+
     def __init__(self, scene, terms):
         g = next((t.params.g for t in terms if t.key == "body_force.gravity"), None)
         if g is None or not scene.fluid.boxes:

@@ -1,9 +1,13 @@
 """Communicators: a serial one that never imports mpi4py, and one over MPI.
 
-Reductions on numbers only (no pickle): the MPI one uses mpi4py's buffer
-(uppercase) calls on one-element numpy arrays.  :func:`world` decides from the
-environment whether an MPI launcher (mpiexec/mpirun of MPICH or Open MPI, srun)
-started the process; only then is mpi4py imported.
+Arrays travel only through mpi4py's buffer (uppercase) calls: reductions on
+small numpy arrays, point-to-point exchange of packed rows with peers
+(``Isend``/``Irecv``), ``Alltoallv`` for migration, ``Allgatherv`` and
+``Gatherv``.  The pickle-based (lowercase) calls are used for small Python
+objects outside the time loop only (a failure report, the run card's timings).
+:func:`world` decides from the environment whether an MPI launcher
+(mpiexec/mpirun of MPICH or Open MPI, srun) started the process; only then is
+mpi4py imported.  Rows are float64 matrices (see :mod:`sphmpi.parallel.pack`).
 """
 from __future__ import annotations
 
@@ -43,6 +47,34 @@ class SerialComm:
     def sum(self, value):
         return value
 
+    def max_array(self, values):
+        return np.array(values, dtype=np.float64)
+
+    def sum_ints(self, values):
+        return np.array(values, dtype=np.int64)
+
+    def exchange(self, peers, sends, recv_counts):
+        """Rows ``sends[k]`` go to ``peers[k]``; returns the rows received from each peer."""
+        return [np.array(s) for s in sends]   # the only peer is this rank
+
+    def exchange_counts(self, peers, counts):
+        return np.array(counts, dtype=np.int64)
+
+    def alltoallv(self, rows, counts):
+        return np.array(rows), np.array(counts, dtype=np.int64)
+
+    def allgatherv(self, rows):
+        return np.array(rows)
+
+    def gatherv(self, rows, root=0):
+        return np.array(rows)
+
+    def gather_object(self, obj, root=0):
+        return [obj]
+
+    def bcast_object(self, obj, root=0):
+        return obj
+
     def abort(self, code=1):
         os._exit(code)
 
@@ -77,8 +109,93 @@ class MpiComm:
         """A float sum; its last digits depend on the rank count (see STACK notes)."""
         return self._reduce(value, self._mpi.SUM)
 
+    def max_array(self, values):
+        send = np.ascontiguousarray(values, dtype=np.float64)
+        recv = np.empty_like(send)
+        self.comm.Allreduce(send, recv, op=self._mpi.MAX)
+        return recv
+
+    def sum_ints(self, values):
+        """An exact integer sum of arrays (int64)."""
+        send = np.ascontiguousarray(values, dtype=np.int64)
+        recv = np.empty_like(send)
+        self.comm.Allreduce(send, recv, op=self._mpi.SUM)
+        return recv
+
+    def exchange_counts(self, peers, counts):
+        """One int64 to and from each peer (peers are symmetric)."""
+        send = np.ascontiguousarray(counts, dtype=np.int64)
+        recv = np.zeros(len(peers), dtype=np.int64)
+        requests = [self.comm.Irecv(recv[k:k + 1], source=q, tag=11) for k, q in enumerate(peers)]
+        requests += [self.comm.Isend(send[k:k + 1], dest=q, tag=11) for k, q in enumerate(peers)]
+        self._mpi.Request.Waitall(requests)
+        return recv
+
+    def exchange(self, peers, sends, recv_counts):
+        """Rows ``sends[k]`` (float64, shape (n_k, c)) go to ``peers[k]``; returns the
+        rows received from each peer, ``recv_counts[k]`` of them.  A message to this
+        rank itself (periodic images) is a copy."""
+        ncol = sends[0].shape[1] if sends else 0
+        recvs = [np.empty((int(n), ncol)) for n in recv_counts]
+        requests = []
+        for k, q in enumerate(peers):
+            if q == self.rank:
+                recvs[k][...] = sends[k]
+            else:
+                requests.append(self.comm.Irecv(recvs[k], source=q, tag=12))
+        for k, q in enumerate(peers):
+            if q != self.rank:
+                requests.append(self.comm.Isend(np.ascontiguousarray(sends[k]), dest=q, tag=12))
+        self._mpi.Request.Waitall(requests)
+        return recvs
+
+    def alltoallv(self, rows, counts):
+        """Rows grouped by destination rank (``counts[r]`` rows for rank r); returns the
+        rows received, grouped by source, and how many came from each rank."""
+        rows = np.ascontiguousarray(rows, dtype=np.float64)
+        ncol = rows.shape[1]
+        counts = np.ascontiguousarray(counts, dtype=np.int64)
+        recv_counts = np.empty(self.size, dtype=np.int64)
+        self.comm.Alltoall(counts, recv_counts)
+        out = np.empty((int(recv_counts.sum()), ncol))
+        send_spec = (counts * ncol, _displacements(counts) * ncol)
+        recv_spec = (recv_counts * ncol, _displacements(recv_counts) * ncol)
+        self.comm.Alltoallv([rows, send_spec, self._mpi.DOUBLE], [out, recv_spec, self._mpi.DOUBLE])
+        return out, recv_counts
+
+    def allgatherv(self, rows):
+        """Every rank's rows, concatenated in rank order, on every rank."""
+        rows = np.ascontiguousarray(rows)
+        counts = np.empty(self.size, dtype=np.int64)
+        self.comm.Allgather(np.array([rows.size], dtype=np.int64), counts)
+        out = np.empty(int(counts.sum()), dtype=rows.dtype)
+        self.comm.Allgatherv(rows, [out, (counts, _displacements(counts))])
+        return out.reshape(-1, *rows.shape[1:])
+
+    def gatherv(self, rows, root=0):
+        """Every rank's rows concatenated in rank order on ``root`` (None elsewhere)."""
+        rows = np.ascontiguousarray(rows)
+        counts = np.empty(self.size, dtype=np.int64)
+        self.comm.Allgather(np.array([rows.size], dtype=np.int64), counts)
+        if self.rank != root:
+            self.comm.Gatherv(rows, None, root=root)
+            return None
+        out = np.empty(int(counts.sum()), dtype=rows.dtype)
+        self.comm.Gatherv(rows, [out, (counts, _displacements(counts))], root=root)
+        return out.reshape(-1, *rows.shape[1:])
+
+    def gather_object(self, obj, root=0):
+        return self.comm.gather(obj, root=root)
+
+    def bcast_object(self, obj, root=0):
+        return self.comm.bcast(obj, root=root)
+
     def abort(self, code=1):
         self.comm.Abort(code)
+
+
+def _displacements(counts):
+    return np.concatenate(([0], np.cumsum(counts)[:-1])).astype(np.int64)
 
 
 def world():

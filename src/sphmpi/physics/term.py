@@ -45,6 +45,7 @@ class Snippet:
     init: str = ""
     final: str = ""
     writes: tuple[str, ...] = ()      # fields accumulated (acc_<name>) and stored
+    sets: tuple[str, ...] = ()        # fields ``final`` assigns directly (``p[i] = ...``)
     reads_i: tuple[str, ...] = ()
     reads_j: tuple[str, ...] = ()
     needs_w: bool = False             # the pair needs W_ij itself, not only its gradient

@@ -39,7 +39,7 @@ TERM = Term(
     constants=_constants,
     slots={
         "wall": Snippet(
-            reads_j=("p", "rho", "v"), needs_w=True,
+            reads_j=("p", "rho", "v"), needs_w=True, sets=("p", "v_hat"),
             init="""
                 sw = 0.0
                 sp = 0.0

@@ -33,11 +33,11 @@ TERM = Term(
     constants=_constants,
     dt_bound="acoustic",
     slots={
-        "eos": Snippet(final="""
+        "eos": Snippet(reads_i=("rho",), sets=("p", "cs"), final="""
             p[i] = eos_c02 * (rho[i] - eos_rho0) + eos_pb
             cs[i] = eos_c0
             """),
-        "wall": Snippet(final="""
+        "wall": Snippet(sets=("rho", "m", "cs"), final="""
             rho[i] = eos_rho0 + (p[i] - eos_pb) / eos_c02
             m[i] = rho[i] * eos_volume
             cs[i] = eos_c0

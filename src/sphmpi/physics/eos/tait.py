@@ -37,12 +37,12 @@ TERM = Term(
     constants=_constants,
     dt_bound="acoustic",
     slots={
-        "eos": Snippet(final="""
+        "eos": Snippet(reads_i=("rho",), sets=("p", "cs"), final="""
             ratio = rho[i] * eos_inv_rho0
             p[i] = eos_B * (ratio ** eos_gamma - 1.0) + eos_pb
             cs[i] = eos_c0 * ratio ** (0.5 * (eos_gamma - 1.0))
             """),
-        "wall": Snippet(final="""
+        "wall": Snippet(sets=("rho", "m", "cs"), final="""
             ratio = ((p[i] - eos_pb) / eos_B + 1.0) ** (1.0 / eos_gamma)
             rho[i] = eos_rho0 * ratio
             m[i] = rho[i] * eos_volume

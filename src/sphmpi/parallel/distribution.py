@@ -1,0 +1,103 @@
+"""The particles of one rank: ownership, migration, halo and rebalancing.
+
+Every rank builds the same initial particles, so the first decomposition (cut
+by particle counts per cell) needs no communication; each rank then keeps its
+own.  Before each cell-list build, :meth:`Distribution.prepare` drops the old
+halo, sends the particles that left this rank's cells to their new owners
+(every field travels, the integrator's saved state included), and builds the
+new halo.  :meth:`rebalance` cuts the curve again by the measured cost of each
+cell (the neighbour counts of its particles), which changes who owns what but
+never a result: sweeps gather in an order fixed by cells and ids alone.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .decomposition import cell_costs, cut_by_cost, decompose, make_space
+from .halo import Halo
+from .pack import Packing
+
+__all__ = ["Distribution"]
+
+
+class Distribution:
+    """Ownership and halo of one rank's particles."""
+
+    def __init__(self, comm, space, cuts):
+        self.comm = comm
+        self.space = space
+        self.decomposition = decompose(space, cuts, comm.rank)
+        self.halo = None
+        self.owned = None        # bool per stored particle, once a halo exists
+        self.rebalances = 0
+
+    @classmethod
+    def start(cls, comm, particles, *, lower, upper, periodic, radius, reach):
+        """Decompose the full initial ``particles`` (the same on every rank) and keep
+        this rank's share of them in place."""
+        space = make_space(lower, upper, periodic, radius, reach, particles["x"])
+        total_cells = int(np.prod(space.ncell))
+        if comm.size > total_cells:
+            raise ValueError(f"{comm.size} ranks for a grid of {total_cells} cells: use at "
+                             f"most {total_cells} ranks, or a smaller h")
+        keys, costs = cell_costs(space, particles["x"], np.ones(particles.n))
+        dist = cls(comm, space, cut_by_cost(keys, costs, comm.size, space.nkeys))
+        mine = dist.decomposition.owners(space.keys(particles["x"])) == comm.rank
+        particles.take(np.flatnonzero(mine))
+        return dist
+
+    def owned_index(self, particles):
+        """Stored positions of the owned particles."""
+        if self.owned is None:
+            return np.arange(particles.n)
+        return np.flatnonzero(self.owned)
+
+    def prepare(self, particles, fields):
+        """Drop the halo, migrate, and build a new halo sending ``fields``.
+
+        Afterwards the owned particles come first, the halo after them.
+        """
+        owned = self.owned_index(particles)
+        keys = self.space.keys(particles["x"][owned])
+        owners = self.decomposition.owners(keys)
+        leaving = owners != self.comm.rank
+        if self.comm.size > 1:
+            arrivals, keys = self._migrate(particles, owned, owners, leaving, keys)
+        else:
+            particles.take(owned)
+        self.halo = Halo(self.comm, self.decomposition, particles, keys, fields)
+        self.owned = np.arange(particles.n) < self.halo.n_owned
+        return self.halo
+
+    def _migrate(self, particles, owned, owners, leaving, keys):
+        gone = owned[leaving]
+        order = np.argsort(owners[leaving], kind="stable")
+        counts = np.bincount(owners[leaving], minlength=self.comm.size)
+        packing = Packing(particles, particles.names)
+        rows, _ = self.comm.alltoallv(packing.pack(particles, gone[order]), counts)
+        stay = owned[~leaving]
+        particles.take(stay, extra=len(rows))
+        if len(rows):
+            packing.unpack(rows, particles, np.arange(len(stay), particles.n))
+        arrived = self.space.keys(particles["x"][len(stay):])
+        return len(rows), np.concatenate((keys[~leaving], arrived))
+
+    def reorder(self, order):
+        """The stored particles were permuted by ``order``."""
+        self.halo.reorder(order)
+        self.owned = self.owned[order]
+
+    def imbalance(self, seconds):
+        """max/mean over ranks of ``seconds`` (this rank's compute time)."""
+        mean = self.comm.sum(seconds) / self.comm.size
+        return self.comm.max(seconds) / mean if mean > 0 else 1.0
+
+    def rebalance(self, particles, weights):
+        """Cut the curve again by the summed ``weights`` (int, per stored particle) of
+        the owned particles in each cell.  Migration follows at the next prepare."""
+        owned = self.owned_index(particles)
+        keys, costs = cell_costs(self.space, particles["x"][owned], weights[owned])
+        everyone = self.comm.allgatherv(np.stack([keys, costs], axis=1))
+        cuts = cut_by_cost(everyone[:, 0], everyone[:, 1], self.comm.size, self.space.nkeys)
+        self.decomposition = decompose(self.space, cuts, self.comm.rank)
+        self.rebalances += 1
