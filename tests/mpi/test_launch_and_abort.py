@@ -66,11 +66,14 @@ def test_an_exception_on_one_rank_aborts_the_job_within_seconds():
     assert elapsed < 30, f"the job took {elapsed:.0f} s to end"
 
 
-def test_run_on_several_ranks_is_refused_clearly():
-    done = subprocess.run(mpiexec_command(2, [sys.executable, "-m", "sphmpi", "run",
-                                              ROOT / "cases" / "couette_2d.toml", "--max-steps", "1",
-                                              "--out", "/tmp/sphmpi-refused"]),
+def test_bad_input_found_on_the_ranks_ends_the_job_with_one_clear_line(tmp_path):
+    scene = tmp_path / "bad.toml"
+    scene.write_text((ROOT / "cases" / "couette_2d.toml").read_text().replace("\ndx = ", "\ndxx = "))
+    start = time.monotonic()
+    done = subprocess.run(mpiexec_command(2, [sys.executable, "-m", "sphmpi", "run", scene,
+                                              "--max-steps", "1", "--out", tmp_path / "out"]),
                           capture_output=True, text=True, timeout=120)
-    assert done.returncode != 0
-    assert "runs a scene on one rank only" in done.stderr
-    assert "Traceback" not in done.stderr
+    assert done.returncode == 2
+    assert "dxx" in done.stderr and "Traceback" not in done.stderr
+    assert done.stderr.count("did you mean") == 1   # reported once, by rank 0
+    assert time.monotonic() - start < 60
