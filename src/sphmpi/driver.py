@@ -79,7 +79,12 @@ def _agree(comm, check):
 
 
 class _Balancer:
-    """Measures the load imbalance every ``interval`` steps; rebalances past ``threshold``."""
+    """Measures the load imbalance every ``interval`` steps; rebalances past ``threshold``.
+
+    A rebalance cuts the curve by each cell's interaction count: its fluid
+    particles' neighbour counts (+1 each; a wall particle counts 1).  The first
+    one follows the first evaluation, so the run starts cut by measured cost.
+    """
 
     STAGE_PHASES = ("density_gradient", "density", "eos", "wall", "forces")
 
@@ -100,14 +105,14 @@ class _Balancer:
         self.last = now
         rebalanced = self.dist.comm.size > 1 and imbalance > self.options.rebalance_threshold
         if rebalanced:
-            p = state.particles
-            nbrs = p["nbrs"].astype(np.int64)
-            fluid = p["kind"] == FLUID
-            mean = int(nbrs[fluid].mean()) if fluid.any() else 0
-            # A wall particle sums over its fluid neighbours only: about half the count.
-            self.dist.rebalance(p, np.where(fluid, nbrs + 1, 1 + mean // 2))
+            self.rebalance(state)
         self.history.append({"step": state.step, "imbalance": imbalance,
                              "rebalanced": bool(rebalanced)})
+
+    def rebalance(self, state):
+        p = state.particles
+        if self.dist.comm.size > 1:
+            self.dist.rebalance(p, np.where(p["kind"] == FLUID, p["nbrs"].astype(np.int64) + 1, 1))
 
 
 def run(scene, terms, out_dir, *, comm=None, max_steps=None, quiet=False, scene_dir=Path(".")):
@@ -151,6 +156,7 @@ def run(scene, terms, out_dir, *, comm=None, max_steps=None, quiet=False, scene_
     comparison = make_comparison(scene, terms)
     observed = getattr(comparison, "observes", ())
     balancer = _Balancer(dist, timers, scene.parallel)
+    balancer.rebalance(state)
     step_fn = SCHEMES[plan.scheme]
     t_end = scene.time.t_end
     interval = scene.output.interval or t_end

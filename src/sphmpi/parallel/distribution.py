@@ -30,6 +30,7 @@ class Distribution:
         self.halo = None
         self.owned = None        # bool per stored particle, once a halo exists
         self.rebalances = 0
+        self._all = None
 
     @classmethod
     def start(cls, comm, particles, *, lower, upper, periodic, radius, reach):
@@ -55,32 +56,46 @@ class Distribution:
     def prepare(self, particles, fields):
         """Drop the halo, migrate, and build a new halo sending ``fields``.
 
-        Afterwards the owned particles come first, the halo after them.
+        Afterwards the owned particles come first, the halo after them.  The
+        particle arrays are copied once: kept particles, arrivals and halo go
+        straight into their new places.
         """
         owned = self.owned_index(particles)
         keys = self.space.keys(particles["x"][owned])
-        owners = self.decomposition.owners(keys)
-        leaving = owners != self.comm.rank
         if self.comm.size > 1:
-            arrivals, keys = self._migrate(particles, owned, owners, leaving, keys)
+            owners = self.decomposition.owners(keys)
+            leaving = owners != self.comm.rank
+            stay, arrivals = owned[~leaving], self._migrants(particles, owned, owners, leaving)
+            keys = np.concatenate((keys[~leaving],
+                                   self.space.keys(self._packing(particles).column(arrivals, "x"))))
         else:
-            particles.take(owned)
-        self.halo = Halo(self.comm, self.decomposition, particles, keys, fields)
-        self.owned = np.arange(particles.n) < self.halo.n_owned
-        return self.halo
+            stay, arrivals = owned, None
+        halo = Halo(self.comm, self.decomposition, keys)
+        n_in = 0 if arrivals is None else len(arrivals)
+        if n_in or halo.n_halo or len(stay) != particles.n:
+            particles.take(stay, extra=n_in + halo.n_halo)
+        if n_in:
+            self._packing(particles).unpack(arrivals, particles,
+                                            np.arange(len(stay), len(stay) + n_in))
+        halo.fill(particles, fields)
+        self.halo = halo
+        self.owned = np.arange(particles.n) < halo.n_owned
+        return halo
 
-    def _migrate(self, particles, owned, owners, leaving, keys):
+    def _packing(self, particles):
+        """The packing of every field (migrants carry the whole state)."""
+        if self._all is None or self._all.fields != particles.names:
+            self._all = Packing(particles, particles.names)
+        return self._all
+
+    def _migrants(self, particles, owned, owners, leaving):
+        """Rows of the particles arriving here; sends those leaving to their owners."""
         gone = owned[leaving]
         order = np.argsort(owners[leaving], kind="stable")
         counts = np.bincount(owners[leaving], minlength=self.comm.size)
-        packing = Packing(particles, particles.names)
-        rows, _ = self.comm.alltoallv(packing.pack(particles, gone[order]), counts)
-        stay = owned[~leaving]
-        particles.take(stay, extra=len(rows))
-        if len(rows):
-            packing.unpack(rows, particles, np.arange(len(stay), particles.n))
-        arrived = self.space.keys(particles["x"][len(stay):])
-        return len(rows), np.concatenate((keys[~leaving], arrived))
+        rows, _ = self.comm.alltoallv(self._packing(particles).pack(particles, gone[order]),
+                                      counts)
+        return rows
 
     def reorder(self, order):
         """The stored particles were permuted by ``order``."""

@@ -52,33 +52,44 @@ def send_list(decomposition, keys):
 class Halo:
     """The halo of one cell-list build: who gets which particle, where halos sit."""
 
-    def __init__(self, comm, decomposition, particles, keys, fields):
-        """Send the ``fields`` of the owned ``particles`` (with cell ``keys``) to the peers
-        and append what they send; ``particles`` grows by the received halo."""
+    def __init__(self, comm, decomposition, keys):
+        """The send lists of the owned particles with cell ``keys`` (their stored
+        positions 0..n-1), and the receive counts agreed with the peers."""
         self.comm = comm
-        d = decomposition
-        index, dest, shift = send_list(d, keys)
-        self.peers = [int(q) for q in d.peers]
+        self.decomposition = decomposition
+        index, dest, shift = send_list(decomposition, keys)
+        self.peers = [int(q) for q in decomposition.peers]
         self.send_counts = np.array([np.count_nonzero(dest == q) for q in self.peers],
                                     dtype=np.int64)
+        self.bounds = np.concatenate(([0], np.cumsum(self.send_counts)))
         self.recv_counts = comm.exchange_counts(self.peers, self.send_counts)
-        self.send_index = index
-        packing = Packing(particles, fields)
-        rows = packing.pack(particles, index, shift=d.shift_vectors()[shift])
-        bounds = np.concatenate(([0], np.cumsum(self.send_counts)))
-        received = comm.exchange(self.peers, [rows[bounds[k]:bounds[k + 1]]
-                                              for k in range(len(self.peers))], self.recv_counts)
-        self.n_owned = particles.n
-        n_halo = int(self.recv_counts.sum())
-        particles.resize(self.n_owned + n_halo)
-        self.recv_index = np.arange(self.n_owned, self.n_owned + n_halo)
-        if n_halo:
-            packing.unpack(np.concatenate(received), particles, self.recv_index)
-        self.fields = set(fields)
+        self.send_index, self.send_shift = index, shift
+        self.n_owned = len(keys)
+        self.recv_index = np.arange(self.n_owned, self.n_owned + int(self.recv_counts.sum()))
+        self._packings = {}
 
     @property
     def n_halo(self):
         return len(self.recv_index)
+
+    def fill(self, particles, fields):
+        """Send ``fields`` (``x`` among them, shifted for images) and store what arrives
+        in the halo slots after the owned particles."""
+        shift = self.decomposition.shift_vectors()[self.send_shift]
+        self._send(particles, fields, shift)
+
+    def _send(self, particles, fields, shift=None):
+        key = tuple(fields)
+        packing = self._packings.get(key)
+        if packing is None:
+            packing = self._packings[key] = Packing(particles, fields)
+        rows = packing.pack(particles, self.send_index, shift=shift)
+        b = self.bounds
+        received = self.comm.exchange(self.peers, [rows[b[k]:b[k + 1]]
+                                                   for k in range(len(self.peers))],
+                                      self.recv_counts)
+        if self.n_halo:
+            packing.unpack(np.concatenate(received), particles, self.recv_index)
 
     def reorder(self, order):
         """The particles were permuted by ``order`` (new k holds old order[k])."""
@@ -88,17 +99,9 @@ class Halo:
         self.recv_index = where[self.recv_index]
 
     def refresh(self, particles, fields):
-        """Send the current ``fields`` of the owned particles again (no shift: x is never
-        refreshed, it does not change while one cell list stands)."""
+        """Send the current ``fields`` of the owned particles again (never ``x``: it
+        does not change while one cell list stands)."""
         if "x" in fields:
             raise ValueError("positions are sent when the halo is built, never refreshed")
-        if not fields:
-            return
-        packing = Packing(particles, fields)
-        rows = packing.pack(particles, self.send_index)
-        bounds = np.concatenate(([0], np.cumsum(self.send_counts)))
-        received = self.comm.exchange(self.peers, [rows[bounds[k]:bounds[k + 1]]
-                                                   for k in range(len(self.peers))],
-                                      self.recv_counts)
-        if self.n_halo:
-            packing.unpack(np.concatenate(received), particles, self.recv_index)
+        if fields:
+            self._send(particles, fields)

@@ -36,6 +36,11 @@ class Packing:
             rows[:, start:start + width] = _as_float(values).reshape(len(index), width)
         return rows
 
+    def column(self, rows, name):
+        """The values of field ``name`` in ``rows`` (as float64; for positions)."""
+        start, width, _ = self.columns[name]
+        return np.ascontiguousarray(rows[:, start:start + width])
+
     def unpack(self, rows, particles, index):
         """Write ``rows`` into the particles ``index`` (arrays already allocated)."""
         for name, (start, width, dtype) in self.columns.items():
