@@ -299,7 +299,6 @@ def row_range(grid, cell_start, c0, c1, c2, row):
 def _sort_into_cells(x, ids, grid):
     n = x.shape[0]
     ncells = grid.ncell[0] * grid.ncell[1] * grid.ncell[2]
-    by_id = np.argsort(ids, kind="mergesort")
     cell = np.empty(n, dtype=np.int64)
     counts = np.zeros(ncells + 1, dtype=np.int64)
     for k in range(n):
@@ -311,11 +310,27 @@ def _sort_into_cells(x, ids, grid):
         counts[c + 1] += counts[c]
     cell_start = counts.copy()
     order = np.empty(n, dtype=np.int64)
-    for k in range(n):  # stable in id order
-        p = by_id[k]
+    for p in range(n):
         c = cell[p]
         order[counts[c]] = p
         counts[c] += 1
+    # Within each cell (a handful of particles), insertion sort by id: O(n) overall,
+    # and fastest when the input is already in last step's order.  Crowded cells
+    # take a full sort instead.
+    for c in range(ncells):
+        a, b = cell_start[c], cell_start[c + 1]
+        if b - a > 32:
+            bucket = order[a:b].copy()
+            order[a:b] = bucket[np.argsort(ids[bucket])]
+            continue
+        for k in range(a + 1, b):
+            p = order[k]
+            key = ids[p]
+            m = k - 1
+            while m >= a and ids[order[m]] > key:
+                order[m + 1] = order[m]
+                m -= 1
+            order[m + 1] = p
     return order, cell_start
 
 

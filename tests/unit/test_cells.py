@@ -115,9 +115,12 @@ def test_canonical_order_is_independent_of_input_order():
     assert sequences(x, ids) == sequences(x[perm], ids[perm])
 
 
-def test_particles_sorted_by_cell_then_id():
+@pytest.mark.parametrize("crowded", [False, True])
+def test_particles_sorted_by_cell_then_id(crowded):
     rng = np.random.default_rng(3)
     x = rng.uniform(0, 1, (400, 2))
+    if crowded:  # most particles in one cell: the full-sort branch
+        x[:300] = 0.55 + 0.01 * rng.uniform(0, 1, (300, 2))
     ids = rng.permutation(400) * 3 + 11
     grid = make_grid(x, 0.1, np.zeros(2), np.ones(2), (), 1)
     cells = build_cells(x, grid, ids)
