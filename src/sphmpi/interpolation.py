@@ -22,7 +22,9 @@ Shepard interpolant there (so constants stay exact; the corrected gradient is
 exact for linear fields only at particles).
 
 The sums run in compiled gather sweeps (:mod:`sphmpi.codegen.skeleton`), one
-generated module per kernel and dimension, cached on disk.
+generated module per kernel and dimension, cached on disk; with ``threads > 1``
+on chunks of the targets (:mod:`sphmpi.codegen.threads`), with bitwise the
+serial results.
 """
 from __future__ import annotations
 
@@ -34,6 +36,7 @@ from . import kernels
 from .cells import build_cells, make_grid
 from .codegen import load_module
 from .codegen.skeleton import DEPENDS, gather, module_header
+from .codegen.threads import run_split
 
 __all__ = ["Cloud", "FIELD_FORMS", "GRADIENT_FORMS", "LAPLACIAN_FORMS"]
 
@@ -54,7 +57,7 @@ def _lines(template, **ranges):
     return "\n".join(template.format(**dict(zip(keys, combo))) for combo in combos)
 
 
-def _sweep_sources(dim, nc):
+def _sweep_sources(dim, nc, nogil=False):
     """Source of every interpolation sweep for ``nc`` field components in ``dim``-D."""
     field_init = _lines("acc{c} = 0.0", c=nc)
     field_store = _lines("out[i, {c}] = acc{c}", c=nc)
@@ -89,13 +92,17 @@ def _sweep_sources(dim, nc):
             "fv = 2.0 * vs[j] * dw_scale * df(q) * r / (r2 + eta2) if r > 0.0 else 0.0\n"
             + _lines("acc{c} += fv * (at[i, {c}] - as_[j, {c}])", c=nc))),
     }
-    return [gather(name, dim, _ARGS, **parts) for name, parts in sources.items()]
+    return [gather(name, dim, _ARGS, nogil=nogil, **parts) for name, parts in sources.items()]
 
 
-def sweeps(kernel, ncomp=1):
-    """Generated interpolation sweeps for ``kernel`` and fields of ``ncomp`` components."""
-    source = module_header(kernel) + "".join(_sweep_sources(kernel.dim, ncomp))
-    return load_module(f"interp_{kernel.name}_{kernel.dim}d_{ncomp}c", source, DEPENDS)
+def sweeps(kernel, ncomp=1, nogil=False):
+    """Generated interpolation sweeps for ``kernel`` and fields of ``ncomp`` components.
+
+    ``nogil``: the copy that threads run (a module of its own, same results).
+    """
+    source = module_header(kernel) + "".join(_sweep_sources(kernel.dim, ncomp, nogil))
+    stem = f"interp_{kernel.name}_{kernel.dim}d_{ncomp}c" + ("_nogil" if nogil else "")
+    return load_module(stem, source, DEPENDS)
 
 
 def _positive_finite(name, a):
@@ -120,10 +127,11 @@ class Cloud:
     periodic : axes that wrap.
     reach : cells per search radius (see :mod:`sphmpi.cells`).
     ids : particle ids for the canonical neighbour order (default 0..n-1).
+    threads : threads that share the targets of every sum (same results).
     """
 
     def __init__(self, x, m, rho, h, kernel="cubic_spline", *, lower=None, upper=None,
-                 periodic=(), reach=2, ids=None):
+                 periodic=(), reach=2, ids=None, threads=1):
         x = np.asarray(x, dtype=np.float64)
         if x.ndim == 1:
             x = x[:, None]
@@ -133,6 +141,9 @@ class Cloud:
             raise ValueError(f"smoothing length h must be positive and finite, got {h!r}")
         m = _positive_finite("mass", np.broadcast_to(np.asarray(m, dtype=float), (n,)))
         rho = _positive_finite("density", np.broadcast_to(np.asarray(rho, dtype=float), (n,)))
+        if int(threads) != threads or threads < 1:
+            raise ValueError(f"threads must be a positive integer, got {threads!r}")
+        self.threads = int(threads)
         self.h = float(h)
         self.n, self.dim = n, dim
         self.lower = None if lower is None else np.asarray(lower, dtype=float)
@@ -172,9 +183,14 @@ class Cloud:
     def _run(self, name, xt, at_values, as_, out, aux=None, eta2=0.0):
         if aux is None:
             aux = np.empty((0, 0, 0))
-        module = sweeps(self.kernel, as_.shape[1])
-        getattr(module, name)(xt, self._xs, self.cells.grid, self.cells.cell_start,
-                                    self.h, at_values, self._vs, as_, out, aux, eta2)
+        fn = getattr(sweeps(self.kernel, as_.shape[1], self.threads > 1), name)
+        grid, cell_start = self.cells.grid, self.cells.cell_start
+
+        def chunk(lo, hi):  # targets lo:hi; target values (where read), outputs, matrices
+            fn(xt[lo:hi], self._xs, grid, cell_start, self.h, at_values[lo:hi], self._vs, as_,
+               out[lo:hi], aux[lo:hi] if aux.shape[0] else aux, eta2)
+
+        run_split(xt.shape[0], self.threads, chunk)
 
     def _finish(self, out, at, scalar, what):
         if at is None:

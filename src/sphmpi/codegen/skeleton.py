@@ -79,13 +79,23 @@ def expand(text: str, dim: int) -> str:
     return "\n".join(out)
 
 
+def decorator(nogil=False) -> str:
+    """The ``@numba.njit`` line of a generated function; ``nogil`` releases the GIL.
+
+    Releasing the GIL changes the Python wrapper only, not the compiled body, so
+    a ``nogil`` copy of a sweep gives bitwise its results (see :mod:`.threads`).
+    """
+    extra = ", nogil=True" if nogil else ""
+    return f'@numba.njit(cache=True, error_model="numpy", fastmath={FASTMATH}{extra})'
+
+
 def _block(text, indent):
     body = textwrap.dedent(text).strip("\n")
     return textwrap.indent(body, " " * indent) if body else " " * indent + "pass"
 
 
 def gather(name: str, dim: int, args: str, body: str, init: str = "", final: str = "",
-           setup: str = "", targets: str = "points") -> str:
+           setup: str = "", targets: str = "points", nogil: bool = False) -> str:
     """Source of one ``@njit`` gather sweep.
 
     With ``targets="points"`` the function is ``name(xt, xs, grid, cell_start, h,
@@ -95,6 +105,10 @@ def gather(name: str, dim: int, args: str, body: str, init: str = "", final: str
     index).  ``xs`` are the cell-sorted particle positions.  ``setup`` runs once,
     ``init`` and ``final`` once per target around the pair loop, ``body`` once
     per pair inside the support.
+
+    ``nogil=True`` gives the copy that :mod:`sphmpi.codegen.threads` runs on
+    chunks of the targets; ``init``, ``body`` and ``final`` must then assign only
+    locals of the target (no sum across targets) and store only into target i.
     """
     if targets == "points":
         head, loop = "xt", "for i in range(xt.shape[0]):"
@@ -108,7 +122,7 @@ def gather(name: str, dim: int, args: str, body: str, init: str = "", final: str
     distance = " + ".join(f"dx{a} * dx{a}" for a in range(dim))
     coords = ", ".join([f"xi{a}" for a in range(dim)] + ["0.0"] * (3 - dim))
     return f'''
-@numba.njit(cache=True, error_model="numpy", fastmath={FASTMATH})
+{decorator(nogil)}
 def {name}({head}, xs, grid, cell_start, h, {args}):
     inv_h = 1.0 / h
     r2max = (SUPPORT * h) ** 2

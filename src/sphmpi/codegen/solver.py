@@ -5,7 +5,9 @@ built on :func:`sphmpi.codegen.skeleton.gather`; the ``eos`` stage becomes a
 per-particle map ``eos(targets, c, <fields>)``.  ``c`` holds the run-time
 constants (unpacked to named locals at the top of each function), so a changed
 parameter never recompiles; the structure (terms, dimension, kernel) is fixed in
-the source, so no inner loop tests for an absent term.
+the source, so no inner loop tests for an absent term.  ``compile_plan(plan,
+threads)`` with ``threads > 1`` runs a ``nogil`` copy of the module on chunks of
+the targets (:mod:`sphmpi.codegen.threads`), with bitwise the serial results.
 """
 from __future__ import annotations
 
@@ -16,7 +18,8 @@ import textwrap
 from .. import kernels, registry
 from ..fields import FIELDS
 from . import load_module
-from .skeleton import DEPENDS, FASTMATH, expand, gather, module_header
+from .skeleton import DEPENDS, decorator, expand, gather, module_header
+from .threads import ThreadedStages
 
 __all__ = ["render", "compile_plan"]
 
@@ -44,13 +47,13 @@ def _accumulators(writes, template):
     return "\n".join(lines)
 
 
-def _stage_source(plan, stage, snippets, has_walls):
+def _stage_source(plan, stage, snippets, has_walls, nogil):
     dim = plan.dim
     args = "c, " + ", ".join(plan.fields)
     if stage.neighbours is None:  # per-particle map
         body = "\n".join(s.final for s in snippets)
         return f'''
-@numba.njit(cache=True, error_model="numpy", fastmath={FASTMATH})
+{decorator(nogil)}
 def {stage.slot}(targets, {args}):
 {textwrap.indent(expand(_unpack(plan), dim), "    ") or "    pass"}
     for t in range(targets.shape[0]):
@@ -88,7 +91,7 @@ def {stage.slot}(targets, {args}):
         final.append("nbrs[i] = nb")
     join = lambda parts: expand("\n".join(p for p in parts if p.strip()), dim)  # noqa: E731
     return gather(stage.slot, dim, args, body=join(body), init=join(init), final=join(final),
-                  setup=expand(_unpack(plan), dim), targets="indices")
+                  setup=expand(_unpack(plan), dim), targets="indices", nogil=nogil)
 
 
 def _terms(plan):
@@ -107,8 +110,8 @@ def _helpers(plan):
     return "\n".join(lines) + "\n" if lines else ""
 
 
-def render(plan):
-    """Source of the generated module of ``plan``."""
+def render(plan, nogil=False):
+    """Source of the generated module of ``plan``; ``nogil``: the copy for threads."""
     kernel = kernels.get(plan.kernel, plan.dim)
     has_walls = "wall" in plan.sets
     parts = [module_header(kernel), _helpers(plan),
@@ -118,7 +121,7 @@ def render(plan):
         for key in stage.terms:
             family, variant = key.split(".")
             snippets.append(registry.load_term(family, variant).slots[stage.slot])
-        parts.append(_stage_source(plan, stage, snippets, has_walls))
+        parts.append(_stage_source(plan, stage, snippets, has_walls, nogil))
     source = "".join(parts)
     # A snippet line must not reach the module unexpanded.
     leftover = re.search(r"\{[de]\}", source)
@@ -127,8 +130,18 @@ def render(plan):
     return source
 
 
-def compile_plan(plan):
-    """Import (generating on first use) the module of ``plan``'s stages."""
+def compile_plan(plan, threads=1):
+    """Import (generating on first use) the module of ``plan``'s stages.
+
+    With ``threads > 1``: the ``nogil`` module (a file of its own) wrapped in a
+    :class:`ThreadedStages` that runs every stage on ``threads`` threads.
+    """
+    if int(threads) != threads or threads < 1:
+        raise ValueError(f"threads must be a positive integer, got {threads!r}")
     depends = DEPENDS + tuple(importlib.import_module(f"sphmpi.physics.{t.key}")
                               for t in _terms(plan) if t.helpers)
-    return load_module(f"plan_{plan.name}_{plan.dim}d", render(plan), depends)
+    stem = f"plan_{plan.name}_{plan.dim}d"
+    if threads == 1:
+        return load_module(stem, render(plan), depends)
+    module = load_module(f"{stem}_nogil", render(plan, nogil=True), depends)
+    return ThreadedStages(module, [stage.slot for stage in plan.stages], int(threads))
