@@ -16,7 +16,9 @@ def _load(args):
     from sphmpi.scene import load_scene
 
     try:
-        return load_scene(args.scene, overrides=args.set)
+        threads = getattr(args, "threads", None)
+        extra = [f"parallel.threads={threads}"] if threads is not None else []
+        return load_scene(args.scene, overrides=[*args.set, *extra])
     except ConfigError as err:
         print(f"sphmpi: invalid scene ({len(err.problems)} problem"
               f"{'s' if len(err.problems) != 1 else ''}):", file=sys.stderr)
@@ -124,6 +126,8 @@ def build_parser():
     run_p.add_argument("--out", type=Path, help="output folder (default out/<scene name>)")
     run_p.add_argument("--max-steps", type=int, help="stop after N steps (final snapshot kept)")
     run_p.add_argument("--quiet", action="store_true", help="no progress bar")
+    run_p.add_argument("--threads", type=int, metavar="N",
+                       help="threads per rank (same as --set parallel.threads=N)")
     plan_p = scene_command("plan", "print the Plan a scene derives, and what it leaves out",
                            _plan)
     plan_p.add_argument("--json", action="store_true", help="machine-readable output")

@@ -139,7 +139,7 @@ def run(scene, terms, out_dir, *, comm=None, max_steps=None, quiet=False, scene_
                                   upper=scene.domain.upper, periodic=plan.periodic,
                                   radius=plan.support * h, reach=reach)
     with timers.phase("compile"):
-        module = compile_plan(plan)
+        module = compile_plan(plan, threads=scene.parallel.threads)
     solver = Solver(plan, scene, module, np.array(constant_values(plan, scene, terms)), timers,
                     distribution=dist, reach=reach)
     state = State(particles, tuple(f"d{f}" for f in plan.evolved if f == "rho"))
@@ -187,6 +187,11 @@ def run(scene, terms, out_dir, *, comm=None, max_steps=None, quiet=False, scene_
                     view, fluid = _fluid_view(dist, state, observed)
                     if root:
                         comparison.observe(state.t, view, fluid)
+            elif hasattr(comparison, "sample"):
+                with timers.phase("observe"):
+                    maxima = comm.max_array(comparison.sample(state.particles, state.fluid))
+                    if root:
+                        comparison.observe(state.t, None, None, maxima)
             balancer.after_step(state)
             if state.t >= next_output * (1 - 1e-12) and state.t < t_end * (1 - 1e-12):
                 index += 1
@@ -255,7 +260,7 @@ def _card(scene, plan, state, phases, wall_start, loop_time, conservation0, comp
     scale = max(abs(conservation0["mass"]), 1e-300)
     card = {
         "scene": scene.name, "n_particles": counts, "kernel": plan.kernel, "terms": plan.terms,
-        "integrator": plan.scheme, "threads": numba.get_num_threads(),
+        "integrator": plan.scheme, "threads": scene.parallel.threads,
         "versions": {"sphmpi": __version__, "numpy": np.__version__, "numba": numba.__version__,
                      "python": platform.python_version()},
         "steps": state.step, "sim_time": state.t, "wall_time_s": wall_time,

@@ -94,9 +94,11 @@ class ParticleSet:
 
     def take(self, index, extra=0):
         """Keep the particles ``index`` (in that order), followed by ``extra`` zeroed ones."""
+        index = np.asarray(index, dtype=np.int64)
         for name, a in self.arrays.items():
-            out = np.zeros((len(index) + extra,) + a.shape[1:], dtype=a.dtype)
-            out[:len(index)] = a[index]
+            out = np.empty((len(index) + extra,) + a.shape[1:], dtype=a.dtype)
+            np.take(a, index, axis=0, out=out[:len(index)])
+            out[len(index):] = 0
             self.arrays[name] = out
         self.n = len(index) + extra
 

@@ -138,7 +138,7 @@ class HealthOptions:
 class ParallelOptions:
     """Distribution over MPI ranks and Numba threads (results do not depend on either)."""
 
-    threads: int = option(1, doc="Numba threads per rank (prange over target particles)",
+    threads: int = option(1, doc="threads per rank, sharing the targets of every sweep",
                           ge=1)
     rebalance_threshold: float = option(
         1.2, doc="rebalance when the max/mean of the ranks' compute time exceeds this", ge=1.0)

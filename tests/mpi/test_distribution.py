@@ -103,3 +103,14 @@ t_end = 0.01
     assert done.returncode == 2, done.stderr
     assert "8 ranks for a grid of 7 cells: use at most 7 ranks" in done.stderr
     assert "Traceback" not in done.stderr
+
+
+def test_threads_and_ranks_together_leave_the_state_unchanged(tmp_path):
+    """1 rank x 1 thread against 2 ranks x 2 threads (10,000 particles: each rank's
+    sweeps are cut into chunks)."""
+    overrides = ["dx=0.01"]
+    reference = run_case(tmp_path / "serial", "taylor_green_2d", 1, overrides, 20)
+    other = run_case(tmp_path / "threads", "taylor_green_2d", 2,
+                     overrides + ["parallel.threads=2"], 20)
+    for field, values in reference.sets["fluid"].items():
+        assert np.array_equal(values, other.sets["fluid"][field]), field

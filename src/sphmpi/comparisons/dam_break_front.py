@@ -28,7 +28,7 @@ _WINDOW = 0.15
 class Comparison:
     """Surge-front comparison of one scene (see the module docstring)."""
 
-    observes = ("x",)  # the fields observe() reads, gathered after every step
+    observes = ()  # observe() needs one maximum per step, not the particles
 
     def __init__(self, scene, terms):
         g = next((t.params.g for t in terms if t.key == "body_force.gravity"), None)
@@ -41,10 +41,17 @@ class Comparison:
         self.scale = math.sqrt(2.0 * float(np.linalg.norm(g)) / self.a)
         self.T, self.Z = [0.0], [1.0]
 
-    def observe(self, t, particles, fluid):
-        front = particles["x"][fluid, 0].max() + self.half
+    def sample(self, particles, fluid):
+        """The local maxima observe() needs (of this rank's fluid; -inf if none)."""
+        return np.array([particles["x"][fluid, 0].max(initial=-np.inf)])
+
+    def observe(self, t, particles, fluid, maxima=None):
+        """Record the front: the largest x of the fluid (``maxima`` over all ranks of
+        :meth:`sample`, when given) plus half a spacing."""
+        if maxima is None:
+            maxima = self.sample(particles, fluid)
         self.T.append(t * self.scale)
-        self.Z.append((front - self.left) / self.a)
+        self.Z.append((maxima[0] + self.half - self.left) / self.a)
 
     def _experiments(self):
         mm = load("martin_moyce_front").columns

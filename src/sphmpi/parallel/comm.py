@@ -53,11 +53,12 @@ class SerialComm:
     def sum_ints(self, values):
         return np.array(values, dtype=np.int64)
 
-    def exchange(self, peers, sends, recv_counts):
-        """Rows ``sends[k]`` go to ``peers[k]``; returns the rows received from each peer."""
-        return [np.array(s) for s in sends]   # the only peer is this rank
+    def exchange(self, send_to, sends, recv_from, recv_counts, ncol):
+        """Rows ``sends[k]`` go to rank ``send_to[k]``; returns the rows received from
+        each rank of ``recv_from``."""
+        return [np.array(s) for s in sends]   # the only rank is this one
 
-    def exchange_counts(self, peers, counts):
+    def alltoall_counts(self, counts):
         return np.array(counts, dtype=np.int64)
 
     def alltoallv(self, rows, counts):
@@ -122,29 +123,24 @@ class MpiComm:
         self.comm.Allreduce(send, recv, op=self._mpi.SUM)
         return recv
 
-    def exchange_counts(self, peers, counts):
-        """One int64 to and from each peer (peers are symmetric)."""
+    def alltoall_counts(self, counts):
+        """``counts[r]`` goes to rank r; returns what every rank sent here (int64)."""
         send = np.ascontiguousarray(counts, dtype=np.int64)
-        recv = np.zeros(len(peers), dtype=np.int64)
-        requests = [self.comm.Irecv(recv[k:k + 1], source=q, tag=11) for k, q in enumerate(peers)]
-        requests += [self.comm.Isend(send[k:k + 1], dest=q, tag=11) for k, q in enumerate(peers)]
-        self._mpi.Request.Waitall(requests)
+        recv = np.empty(self.size, dtype=np.int64)
+        self.comm.Alltoall(send, recv)
         return recv
 
-    def exchange(self, peers, sends, recv_counts):
-        """Rows ``sends[k]`` (float64, shape (n_k, c)) go to ``peers[k]``; returns the
-        rows received from each peer, ``recv_counts[k]`` of them.  A message to this
-        rank itself (periodic images) is a copy."""
-        ncol = sends[0].shape[1] if sends else 0
+    def exchange(self, send_to, sends, recv_from, recv_counts, ncol):
+        """Rows ``sends[k]`` (float64, shape (n_k, ncol)) go to rank ``send_to[k]``;
+        returns the rows received from each rank of ``recv_from``, ``recv_counts[k]``
+        of them.  A message to this rank itself (periodic images) is a copy."""
         recvs = [np.empty((int(n), ncol)) for n in recv_counts]
-        requests = []
-        for k, q in enumerate(peers):
+        requests = [self.comm.Irecv(recvs[k], source=q, tag=12)
+                    for k, q in enumerate(recv_from) if q != self.rank]
+        for k, q in enumerate(send_to):
             if q == self.rank:
-                recvs[k][...] = sends[k]
+                recvs[recv_from.index(q)][...] = sends[k]
             else:
-                requests.append(self.comm.Irecv(recvs[k], source=q, tag=12))
-        for k, q in enumerate(peers):
-            if q != self.rank:
                 requests.append(self.comm.Isend(np.ascontiguousarray(sends[k]), dest=q, tag=12))
         self._mpi.Request.Waitall(requests)
         return recvs

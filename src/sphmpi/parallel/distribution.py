@@ -61,16 +61,16 @@ class Distribution:
         straight into their new places.
         """
         owned = self.owned_index(particles)
-        keys = self.space.keys(particles["x"][owned])
+        coords = self.space.coords(particles["x"][owned])
         if self.comm.size > 1:
-            owners = self.decomposition.owners(keys)
+            owners = self.decomposition.owners(self.space.keys_of(coords))
             leaving = owners != self.comm.rank
             stay, arrivals = owned[~leaving], self._migrants(particles, owned, owners, leaving)
-            keys = np.concatenate((keys[~leaving],
-                                   self.space.keys(self._packing(particles).column(arrivals, "x"))))
+            coords = np.concatenate((coords[~leaving], self.space.coords(
+                self._packing(particles).column(arrivals, "x"))))
         else:
             stay, arrivals = owned, None
-        halo = Halo(self.comm, self.decomposition, keys)
+        halo = Halo(self.comm, self.decomposition, coords)
         n_in = 0 if arrivals is None else len(arrivals)
         if n_in or halo.n_halo or len(stay) != particles.n:
             particles.take(stay, extra=n_in + halo.n_halo)

@@ -21,7 +21,6 @@ import numpy as np
 
 from sphmpi.fields import ParticleSet
 from sphmpi.parallel.comm import install_abort_on_error, world
-from sphmpi.parallel.decomposition import _keys
 from sphmpi.parallel.distribution import Distribution
 
 CASES = {  # name: (n, lower, upper, periodic axes, radius, cluster)
@@ -67,7 +66,7 @@ def expected_halo(dist, everyone_x, everyone_id):
     dim = space.dim
     grids = np.meshgrid(*[np.arange(n) for n in space.ncell], indexing="ij")
     cells = np.stack([g.ravel() for g in grids], axis=1).astype(np.int64)
-    mine = cells[(d.owners(_keys(cells, space.spread)) == dist.comm.rank)]
+    mine = cells[(d.owners(space.keys_of(cells)) == dist.comm.rank)]
     near = np.zeros([n + 2 * space.reach for n in space.ncell], dtype=bool)  # padded
     for offset in itertools.product(range(-space.reach, space.reach + 1), repeat=dim):
         near[tuple((mine + space.reach + np.array(offset)).T)] = True
