@@ -90,8 +90,9 @@ class _Balancer:
 
     def __init__(self, dist, timers, options):
         self.dist, self.timers, self.options = dist, timers, options
-        self.last = self._compute_time()
+        self.last = self.last_output = self._compute_time()
         self.history = []
+        self.at_output = []
 
     def _compute_time(self):
         totals = self.timers.totals()
@@ -108,6 +109,14 @@ class _Balancer:
             self.rebalance(state)
         self.history.append({"step": state.step, "imbalance": imbalance,
                              "rebalanced": bool(rebalanced)})
+
+    def output_interval(self, state):
+        """The imbalance since the last output (a collective: every rank calls it)."""
+        now = self._compute_time()
+        imbalance = self.dist.imbalance(now - self.last_output)
+        self.last_output = now
+        self.at_output.append({"step": state.step, "time": state.t, "imbalance": imbalance})
+        return imbalance
 
     def rebalance(self, state):
         p = state.particles
@@ -199,6 +208,8 @@ def run(scene, terms, out_dir, *, comm=None, max_steps=None, quiet=False, scene_
                     _write(out_dir, index, state, dist, plan, scene_dict,
                            scene.output.compression)
                 next_output += interval
+                if comm.size > 1:
+                    progress.note = f"imbalance {balancer.output_interval(state):.2f}"
             progress.update(state.t, dt, state.step)
     except HealthError as err:
         status, failure = EXIT_HEALTH, err.report
@@ -224,7 +235,8 @@ def run(scene, terms, out_dir, *, comm=None, max_steps=None, quiet=False, scene_
         card["ranks"] = comm.size
         card["halo_fraction"] = float(halo[0] / halo[1]) if halo[1] else 0.0
         card["load_balance"] = {"threshold": scene.parallel.rebalance_threshold,
-                                "rebalances": dist.rebalances, "history": balancer.history}
+                                "rebalances": dist.rebalances, "history": balancer.history,
+                                "at_output": balancer.at_output}
         write_run_card(out_dir / "run.json", card)
         print(format_summary(card))
     return status, card

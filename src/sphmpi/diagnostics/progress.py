@@ -58,6 +58,7 @@ class Progress:
         self._sim_per_s = None
         self._width = 0
         self._closed = False
+        self.note = ""  # appended to the line, e.g. the load imbalance
 
     @property
     def enabled(self):
@@ -124,6 +125,8 @@ class Progress:
             parts.append(f"elapsed {_clock(now - self._started)}")
         else:
             parts.append(f"ETA {self._eta(t)}")
+        if self.note:
+            parts.append(self.note)
         line = "  ".join(parts)
         # Pad with blanks so a shorter line fully covers the previous one.
         self._stream.write("\r" + line.ljust(self._width))
