@@ -17,16 +17,17 @@ import numpy as np
 from . import __version__, config
 from .codegen.solver import compile_plan
 from .comparisons import make_comparison
-from .diagnostics.health import HealthError, Monitor
+from .diagnostics.health import HealthError, Monitor, check_on_all_ranks
 from .diagnostics.progress import Progress
 from .diagnostics.runcard import format_summary, write_run_card
 from .diagnostics.timers import PhaseTimers, reduce_phases
-from .fields import FLUID, SET_NAMES
+from .fields import SET_NAMES
 from .initial import make_particles
 from .integrators import SCHEMES
 from .io.snapshot import snapshot_name, write_snapshot
 from .parallel.collect import collect
 from .parallel.comm import SerialComm
+from .parallel.balance import LoadBalancer
 from .parallel.distribution import Distribution
 from .plan import constant_values, make_plan
 from .solver import Solver, State
@@ -65,65 +66,6 @@ def _fluid_view(dist, state, fields):
     return (rows, np.arange(len(rows["id"]))) if rows is not None else (None, None)
 
 
-def _agree(comm, check):
-    """Run the health ``check`` on every rank; if it fails anywhere, fail everywhere
-    with the report of the lowest failing rank (one small object, on failure only)."""
-    report = None
-    try:
-        check()
-    except HealthError as err:
-        report = err.report
-    first = int(comm.min(comm.rank if report is not None else comm.size))
-    if first < comm.size:
-        raise HealthError(comm.bcast_object(report, root=first))
-
-
-class _Balancer:
-    """Measures the load imbalance every ``interval`` steps; rebalances past ``threshold``.
-
-    A rebalance cuts the curve by each cell's interaction count: its fluid
-    particles' neighbour counts (+1 each; a wall particle counts 1).  The first
-    one follows the first evaluation, so the run starts cut by measured cost.
-    """
-
-    STAGE_PHASES = ("density_gradient", "density", "eos", "wall", "forces")
-
-    def __init__(self, dist, timers, options):
-        self.dist, self.timers, self.options = dist, timers, options
-        self.last = self.last_output = self._compute_time()
-        self.history = []
-        self.at_output = []
-
-    def _compute_time(self):
-        totals = self.timers.totals()
-        return sum(totals.get(name, 0.0) for name in self.STAGE_PHASES)
-
-    def after_step(self, state):
-        if state.step % self.options.rebalance_interval:
-            return
-        now = self._compute_time()
-        imbalance = self.dist.imbalance(now - self.last)
-        self.last = now
-        rebalanced = self.dist.comm.size > 1 and imbalance > self.options.rebalance_threshold
-        if rebalanced:
-            self.rebalance(state)
-        self.history.append({"step": state.step, "imbalance": imbalance,
-                             "rebalanced": bool(rebalanced)})
-
-    def output_interval(self, state):
-        """The imbalance since the last output (a collective: every rank calls it)."""
-        now = self._compute_time()
-        imbalance = self.dist.imbalance(now - self.last_output)
-        self.last_output = now
-        self.at_output.append({"step": state.step, "time": state.t, "imbalance": imbalance})
-        return imbalance
-
-    def rebalance(self, state):
-        p = state.particles
-        if self.dist.comm.size > 1:
-            self.dist.rebalance(p, np.where(p["kind"] == FLUID, p["nbrs"].astype(np.int64) + 1, 1))
-
-
 def run(scene, terms, out_dir, *, comm=None, max_steps=None, quiet=False, scene_dir=Path(".")):
     """Run ``scene`` into ``out_dir`` on the ranks of ``comm``; returns (status, run card).
 
@@ -160,11 +102,11 @@ def run(scene, terms, out_dir, *, comm=None, max_steps=None, quiet=False, scene_
     total_nbrs, n_fluid = comm.sum_ints([particles["nbrs"][state.fluid].sum(), len(state.fluid)])
     monitor.initial_neighbours = total_nbrs / n_fluid if n_fluid else 0.0
     # During a step, the state already moved to t + dt (state.dt is the step's dt).
-    solver.guard = lambda s: _agree(comm, lambda: monitor.check_state(
+    solver.guard = lambda s: check_on_all_ranks(comm, lambda: monitor.check_state(
         s.particles, s.fluid, step=s.step + 1, time=s.t + s.dt, dt=s.dt))
     comparison = make_comparison(scene, terms)
     observed = getattr(comparison, "observes", ())
-    balancer = _Balancer(dist, timers, scene.parallel)
+    balancer = LoadBalancer(dist, timers, scene.parallel)
     balancer.rebalance(state)
     step_fn = SCHEMES[plan.scheme]
     t_end = scene.time.t_end
@@ -189,8 +131,8 @@ def run(scene, terms, out_dir, *, comm=None, max_steps=None, quiet=False, scene_
             state.t += dt
             state.step += 1
             # The monitor judges the bound, not a last step shortened to hit t_end.
-            _agree(comm, lambda: monitor.check(state.particles, state.fluid, step=state.step,
-                                               time=state.t, dt=allowed))
+            check_on_all_ranks(comm, lambda: monitor.check(
+                state.particles, state.fluid, step=state.step, time=state.t, dt=allowed))
             if observed:
                 with timers.phase("observe"):
                     view, fluid = _fluid_view(dist, state, observed)

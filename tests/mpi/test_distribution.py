@@ -4,6 +4,7 @@ runs whose particle state is bitwise the same on 1, 2, 3 and 4 ranks.
 Every job is an ``mpiexec`` subprocess with its own timeout, so a deadlock fails
 the test instead of hanging the suite (the ranks oversubscribe the 2 cores).
 """
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -114,3 +115,19 @@ def test_threads_and_ranks_together_leave_the_state_unchanged(tmp_path):
                      overrides + ["parallel.threads=2"], 20)
     for field, values in reference.sets["fluid"].items():
         assert np.array_equal(values, other.sets["fluid"][field]), field
+
+
+def test_a_health_failure_on_some_rank_stops_every_rank_with_its_diagnosis(tmp_path):
+    """A tank with a fixed dt far above the acoustic limit blows up within a few steps:
+    on 3 ranks every rank stops at the same step with the failing rank's report."""
+    out = tmp_path / "out"
+    done = mpirun(3, ["-m", "sphmpi", "run", ROOT / "cases" / "hydrostatic_tank_2d.toml",
+                      "--out", out, "--quiet", "--max-steps", "50", "--set", "time.dt=0.05",
+                      "--set", "dx=0.025"], timeout=120)
+    assert done.returncode == 3, done.stderr[-3000:]
+    assert "Traceback" not in done.stderr
+    assert done.stderr.count("health check failed at step") == 1   # said once, by rank 0
+    card = json.loads((out / "run.json").read_text())
+    assert card["failure"]["step"] == card["steps"] and card["failure"]["reason"]
+    final = read_snapshot(list_snapshots(out / "snapshots")[-1])
+    assert final.meta["step"] == card["steps"]

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-__all__ = ["HealthError", "Monitor"]
+__all__ = ["HealthError", "Monitor", "check_on_all_ranks"]
 
 _REASONS = ("", "non-finite position", "non-finite velocity", "non-finite density",
             "density below the band", "density above the band", "left the domain")
@@ -124,3 +124,16 @@ class Monitor:
                                "detail": f"dt fell from {max(self._dts):.3g} to {dt:.3g} within "
                                          f"{o.dt_window} steps"})
         self.last_safe_dt = dt
+
+
+def check_on_all_ranks(comm, check):
+    """Run the health ``check`` on every rank; if it fails anywhere, fail everywhere
+    with the report of the lowest failing rank (one small object, on failure only)."""
+    report = None
+    try:
+        check()
+    except HealthError as err:
+        report = err.report
+    first = int(comm.min(comm.rank if report is not None else comm.size))
+    if first < comm.size:
+        raise HealthError(comm.bcast_object(report, root=first))
