@@ -131,3 +131,14 @@ def test_a_health_failure_on_some_rank_stops_every_rank_with_its_diagnosis(tmp_p
     assert card["failure"]["step"] == card["steps"] and card["failure"]["reason"]
     final = read_snapshot(list_snapshots(out / "snapshots")[-1])
     assert final.meta["step"] == card["steps"]
+
+
+@pytest.mark.parametrize("case", ["hydrostatic_tank_2d", "dam_break_buchner_2d", "poiseuille_2d",
+                                  "couette_2d", "lid_driven_cavity_2d"])
+def test_every_other_case_is_bitwise_identical_on_1_and_3_ranks(case, tmp_path):
+    """Channels with the transport velocity, a moving lid, periodic axes and walls."""
+    reference = run_case(tmp_path, case, 1, [], 30)
+    other = run_case(tmp_path, case, 3, [], 30)
+    for set_name, fields in reference.sets.items():
+        for field, values in fields.items():
+            assert np.array_equal(values, other.sets[set_name][field]), f"{set_name}.{field}"
