@@ -73,7 +73,8 @@ def _run(args, comm):
     out = args.out if args.out is not None else Path("out") / scene.name
     try:
         status, _ = run(scene, terms, out, comm=comm, max_steps=args.max_steps,
-                        quiet=args.quiet, scene_dir=Path(args.scene).resolve().parent)
+                        quiet=args.quiet, scene_dir=Path(args.scene).resolve().parent,
+                        restart=args.restart, max_wall_time=args.max_wall_time)
     except ValueError as err:  # bad input found while setting up (geometry, files)
         print(f"sphmpi: {err}" if comm.size == 1 else f"sphmpi [rank {comm.rank}]: {err}",
               file=sys.stderr)
@@ -124,7 +125,12 @@ def build_parser():
 
     run_p = scene_command("run", "run a scene (under mpiexec: on all its ranks)", None)
     run_p.add_argument("--out", type=Path, help="output folder (default out/<scene name>)")
-    run_p.add_argument("--max-steps", type=int, help="stop after N steps (final snapshot kept)")
+    run_p.add_argument("--max-steps", type=int,
+                       help="stop once the run reached step N (final snapshot and checkpoint)")
+    run_p.add_argument("--restart", action="store_true",
+                       help="continue from the newest valid checkpoint in --out")
+    run_p.add_argument("--max-wall-time", type=float, metavar="SECONDS",
+                       help="stop with a checkpoint after this wall time (exit status 4)")
     run_p.add_argument("--quiet", action="store_true", help="no progress bar")
     run_p.add_argument("--threads", type=int, metavar="N",
                        help="threads per rank (same as --set parallel.threads=N)")

@@ -7,6 +7,8 @@ snapshots (gathered in id order) and the run card into the output folder.
 """
 from __future__ import annotations
 
+import json
+import math
 import platform
 import sys
 import time as clock
@@ -21,42 +23,36 @@ from .diagnostics.health import HealthError, Monitor, check_on_all_ranks
 from .diagnostics.progress import Progress
 from .diagnostics.runcard import format_summary, write_run_card
 from .diagnostics.timers import PhaseTimers, reduce_phases
-from .fields import SET_NAMES
+from .fields import FIELDS, SET_NAMES, ParticleSet
 from .initial import make_particles
 from .integrators import SCHEMES
-from .io.snapshot import snapshot_name, write_snapshot
+from .io import checkpoint
+from .io.snapshot import snapshot_name
+from .io.writers import make_writer
 from .parallel.collect import collect
 from .parallel.comm import SerialComm
 from .parallel.balance import LoadBalancer
 from .parallel.distribution import Distribution
 from .plan import constant_values, make_plan
 from .solver import Solver, State
+from .stop import EXIT_STOPPED, StopRequest
 
-__all__ = ["run", "EXIT_HEALTH"]
+REACH = 2  # search cells per kernel support (see sphmpi.cells)
+
+__all__ = ["run", "EXIT_HEALTH", "EXIT_STOPPED"]
 
 EXIT_HEALTH = 3  # exit status of a run stopped by the health monitor
+#: Scene keys a restart may change: when to end, what to write, how to distribute.
+RESTART_MAY_CHANGE = ("time.t_end", "output", "parallel")
 
 
-def _collect_sets(dist, particles, fields):
-    """Set name -> {field: array sorted by id} of every rank's owned particles, on rank 0."""
+def _local_sets(dist, particles, fields):
+    """Set name -> {field: this rank's owned rows}: the same sets and fields on every rank."""
     kind, owned = particles["kind"], dist.owned_index(particles)
-    out = {}
-    for k, name in enumerate(SET_NAMES):
-        rows = collect(dist.comm, particles, owned[kind[owned] == k],
-                       [f for f in fields if f in particles])
-        if rows is not None and len(rows["id"]):
-            out[name] = rows
-    return out
-
-
-def _write(out_dir, index, state, dist, plan, scene_dict, compression):
-    sets = _collect_sets(dist, state.particles, plan.output_fields)
-    path = out_dir / "snapshots" / snapshot_name(index)
-    if dist.comm.rank == 0:
-        write_snapshot(path, sets, meta={"time": state.t, "step": state.step,
-                                         "scene": scene_dict, "plan": plan.to_dict()},
-                       compression="gzip" if compression else None)
-    return path
+    present = dist.comm.sum_ints([np.count_nonzero(kind[owned] == k)
+                                  for k in range(len(SET_NAMES))])
+    return {name: {f: particles[f][owned[kind[owned] == k]] for f in fields if f in particles}
+            for k, name in enumerate(SET_NAMES) if present[k]}
 
 
 def _fluid_view(dist, state, fields):
@@ -66,122 +62,280 @@ def _fluid_view(dist, state, fields):
     return (rows, np.arange(len(rows["id"]))) if rows is not None else (None, None)
 
 
-def run(scene, terms, out_dir, *, comm=None, max_steps=None, quiet=False, scene_dir=Path(".")):
-    """Run ``scene`` into ``out_dir`` on the ranks of ``comm``; returns (status, run card).
+def _particles_from(snapshot, plan, dim):
+    """The full ParticleSet of a checkpoint, sets in order, each in id order."""
+    sets = [snapshot.sets[name] for name in SET_NAMES if name in snapshot.sets]
+    n = sum(len(s["id"]) for s in sets)
+    particles = ParticleSet(plan.fields, n, dim)
+    start = 0
+    for s in sets:
+        k = len(s["id"])
+        for f in plan.fields:
+            if f not in s:
+                raise ValueError(f"the checkpoint has no field {f!r}, which this scene needs")
+            particles[f][start:start + k] = s[f]
+        start += k
+    return particles
 
-    Every rank returns the same status; the run card is complete on rank 0.
-    """
-    comm = comm or SerialComm()
-    root = comm.rank == 0
-    wall_start = clock.perf_counter()
-    out_dir = Path(out_dir)
-    if root:
-        (out_dir / "snapshots").mkdir(parents=True, exist_ok=True)
-    timers = PhaseTimers()
-    plan = make_plan(scene, terms)
-    scene_dict = config.to_dict(scene)
-    if root:
-        (out_dir / "scene.toml").write_text(config.dumps_toml(scene_dict))
-    reach = 2
-    with timers.phase("setup"):
-        particles = make_particles(scene, terms, plan, scene_dir=scene_dir)
+
+def _check_same_scene(scene_dict, saved):
+    """Refuse a restart whose scene differs from the checkpoint's beyond what may change."""
+    def flat(d, prefix=""):
+        out = {}
+        for k, v in d.items():
+            key = f"{prefix}{k}"
+            out.update(flat(v, key + ".") if isinstance(v, dict) else {key: v})
+        return out
+    # Through JSON both ways, so tuples and lists compare equal.
+    now, then = flat(json.loads(json.dumps(scene_dict))), flat(json.loads(json.dumps(saved)))
+    changed = sorted(k for k in set(now) | set(then) if now.get(k) != then.get(k)
+                     and not any(k == m or k.startswith(m + ".") for m in RESTART_MAY_CHANGE))
+    if changed:
+        raise ValueError(f"the scene differs from the checkpoint's in {', '.join(changed)}; "
+                         f"a restart may change only {', '.join(RESTART_MAY_CHANGE)}")
+
+
+class _Run:
+    """One run: its layers, its state, and what it writes."""
+
+    def __init__(self, scene, terms, out_dir, comm, quiet, scene_dir):
+        self.scene, self.terms, self.comm = scene, terms, comm
+        self.root = comm.rank == 0
+        self.wall_start = clock.perf_counter()
+        self.out_dir = Path(out_dir)
+        self.scene_dir = scene_dir
+        self.quiet = quiet
+        self.timers = PhaseTimers()
+        self.plan = make_plan(scene, terms)
+        self.scene_dict = config.to_dict(scene)
+        self.writer = make_writer(comm, scene.output.writer, scene.output.compression)
+        self.comparison = make_comparison(scene, terms)
+        self.limited_by = {}
+        self.index = 0
+        interval = scene.output.interval or scene.time.t_end
+        self.interval, self.next_output = interval, interval
+        self.next_checkpoint = scene.output.checkpoint_interval or math.inf
+        if self.root:
+            (self.out_dir / "snapshots").mkdir(parents=True, exist_ok=True)
+            (self.out_dir / "scene.toml").write_text(config.dumps_toml(self.scene_dict))
+        comm.barrier()
+
+    def _layers(self, particles):
+        scene, plan, comm = self.scene, self.plan, self.comm
         h = scene.kernel.h_over_dx * scene.dx
-        dist = Distribution.start(comm, particles, lower=scene.domain.lower,
-                                  upper=scene.domain.upper, periodic=plan.periodic,
-                                  radius=plan.support * h, reach=reach)
-    with timers.phase("compile"):
-        module = compile_plan(plan, threads=scene.parallel.threads)
-    solver = Solver(plan, scene, module, np.array(constant_values(plan, scene, terms)), timers,
-                    distribution=dist, reach=reach)
-    state = State(particles, tuple(f"d{f}" for f in plan.evolved if f == "rho"))
-    with timers.phase("compile"):  # the first evaluation compiles or loads the stages
-        solver.rates(state)
-    eos = next(t for t in terms if t.family == "eos").params
-    monitor = Monitor(scene.health, eos.rho0, solver.lower, solver.upper,
-                      np.array([1 if a in plan.periodic else 0 for a in range(plan.dim)]))
-    total_nbrs, n_fluid = comm.sum_ints([particles["nbrs"][state.fluid].sum(), len(state.fluid)])
-    monitor.initial_neighbours = total_nbrs / n_fluid if n_fluid else 0.0
-    # During a step, the state already moved to t + dt (state.dt is the step's dt).
-    solver.guard = lambda s: check_on_all_ranks(comm, lambda: monitor.check_state(
-        s.particles, s.fluid, step=s.step + 1, time=s.t + s.dt, dt=s.dt))
-    comparison = make_comparison(scene, terms)
-    observed = getattr(comparison, "observes", ())
-    balancer = LoadBalancer(dist, timers, scene.parallel)
-    balancer.rebalance(state)
-    step_fn = SCHEMES[plan.scheme]
-    t_end = scene.time.t_end
-    interval = scene.output.interval or t_end
-    next_output, index = interval, 0
-    with timers.phase("output"):
-        _write(out_dir, index, state, dist, plan, scene_dict, scene.output.compression)
-    conservation0 = _conserved(*_fluid_view(dist, state, ("m", "v")))
-    status, failure = 0, None
-    progress = Progress(t_end, enabled=False if (quiet or not root) else None)
-    limited_by = {}
-    loop_start = clock.perf_counter()
-    before_loop = timers.totals()
-    try:
-        while state.t < t_end * (1 - 1e-12) and (max_steps is None or state.step < max_steps):
-            allowed, limiter = solver.time_step(state, terms)
-            dt = min(allowed, t_end - state.t)  # the last step lands on t_end
-            limited_by[limiter] = limited_by.get(limiter, 0) + 1
-            state.dt = dt
-            with timers.phase("step"):
-                step_fn(state, solver, dt)
-            state.t += dt
-            state.step += 1
-            # The monitor judges the bound, not a last step shortened to hit t_end.
-            check_on_all_ranks(comm, lambda: monitor.check(
-                state.particles, state.fluid, step=state.step, time=state.t, dt=allowed))
-            if observed:
-                with timers.phase("observe"):
-                    view, fluid = _fluid_view(dist, state, observed)
-                    if root:
-                        comparison.observe(state.t, view, fluid)
-            elif hasattr(comparison, "sample"):
-                with timers.phase("observe"):
-                    maxima = comm.max_array(comparison.sample(state.particles, state.fluid))
-                    if root:
-                        comparison.observe(state.t, None, None, maxima)
-            balancer.after_step(state)
-            if state.t >= next_output * (1 - 1e-12) and state.t < t_end * (1 - 1e-12):
-                index += 1
-                with timers.phase("output"):
-                    _write(out_dir, index, state, dist, plan, scene_dict,
-                           scene.output.compression)
-                next_output += interval
-                if comm.size > 1:
-                    progress.note = f"imbalance {balancer.output_interval(state):.2f}"
-            progress.update(state.t, dt, state.step)
-    except HealthError as err:
-        status, failure = EXIT_HEALTH, err.report
-        if failure["step"] > state.step:  # caught inside the step, before it finished
-            state.step, state.t = failure["step"], failure["time"]
-        if root:
-            print(f"sphmpi: {err}", file=sys.stderr)
-    finally:
-        progress.close()
-    loop_time = clock.perf_counter() - loop_start
-    phases = reduce_phases(comm.gather_object(_phases(timers, before_loop)) or [{}])
-    with timers.phase("output"):
-        final = _write(out_dir, index + 1, state, dist, plan, scene_dict, scene.output.compression)
-    view, fluid = _fluid_view(dist, state, ("x", "v", "m", "rho", "p"))
-    counts = comm.sum_ints([np.count_nonzero(state.particles["kind"][dist.owned_index(
-        state.particles)] == k) for k in range(len(SET_NAMES))])
-    halo = comm.sum_ints([dist.halo.n_halo, dist.halo.n_owned])
-    card = None
-    if root:
-        card = _card(scene, plan, state, phases, wall_start, loop_time, conservation0,
-                     comparison, failure, final, view, fluid, counts)
-        card["dt_limited_by"] = limited_by  # steps per bound that set dt
+        self.dist = Distribution.start(comm, particles, lower=scene.domain.lower,
+                                       upper=scene.domain.upper, periodic=plan.periodic,
+                                       radius=plan.support * h, reach=REACH)
+        with self.timers.phase("compile"):
+            module = compile_plan(plan, threads=scene.parallel.threads)
+        self.solver = Solver(plan, scene, module,
+                             np.array(constant_values(plan, scene, self.terms)), self.timers,
+                             distribution=self.dist, reach=REACH)
+        self.state = State(particles, tuple(f"d{f}" for f in plan.evolved if f == "rho"))
+        eos = next(t for t in self.terms if t.family == "eos").params
+        self.monitor = Monitor(scene.health, eos.rho0, self.solver.lower, self.solver.upper,
+                               np.array([1 if a in plan.periodic else 0
+                                         for a in range(plan.dim)]))
+        self.balancer = LoadBalancer(self.dist, self.timers, scene.parallel)
+
+    def start(self):
+        """A new run from the scene's initial particles."""
+        with self.timers.phase("setup"):
+            particles = make_particles(self.scene, self.terms, self.plan,
+                                       scene_dir=self.scene_dir)
+            self._layers(particles)
+        state, comm = self.state, self.comm
+        with self.timers.phase("compile"):  # the first evaluation compiles or loads the stages
+            self.solver.rates(state)
+        total, n = comm.sum_ints([state.particles["nbrs"][state.fluid].sum(), len(state.fluid)])
+        self.monitor.initial_neighbours = total / n if n else 0.0
+        self.balancer.rebalance(state)
+        with self.timers.phase("output"):
+            self.write_snapshot(self.index)
+        self.conservation0 = _conserved(*_fluid_view(self.dist, state, ("m", "v")))
+
+    def resume(self):
+        """Continue from the newest valid checkpoint in the output folder."""
+        with self.timers.phase("setup"):
+            snapshot, extra, path, skipped = checkpoint.latest(self.out_dir / "checkpoints")
+            meta = snapshot.meta
+            _check_same_scene(self.scene_dict, meta["scene"])
+            self._layers(_particles_from(snapshot, self.plan, self.plan.dim))
+        if self.root:
+            for damaged, why in skipped:
+                print(f"sphmpi: skipped damaged checkpoint {damaged}: {why}", file=sys.stderr)
+            print(f"sphmpi: restarting from {path} (step {meta['step']}, t = {meta['time']:.6g})",
+                  file=sys.stderr)
+        state = self.state
+        state.t, state.step, state.dt = meta["time"], meta["step"], meta["dt"]
+        self.index, self.next_output = meta["index"], meta["next_output"]
+        self.next_checkpoint = meta["next_checkpoint"]
+        self.limited_by = meta["limited_by"]
+        self.conservation0 = meta["conservation0"]
+        self.monitor.restore(meta["monitor"])
+        if self.comparison is not None and extra["comparison"] is not None:
+            self.comparison.__dict__.update(extra["comparison"])
+        # The saved rates are the uninterrupted run's: rebuild halo and cells only.
+        with self.timers.phase("compile"):
+            self.solver.prepare(state)
+
+    def write_snapshot(self, index):
+        path = self.out_dir / "snapshots" / snapshot_name(index)
+        self.writer.write(path, _local_sets(self.dist, self.state.particles,
+                                            self.plan.output_fields), self._meta())
+        return path
+
+    def write_checkpoint(self):
+        state = self.state
+        sets = _local_sets(self.dist, state.particles, self.plan.fields)
+        counts = checkpoint.checks(sets)
+        totals = {name: self.comm.sum_ints(c).tolist() for name, c in counts.items()}
+        meta = {**self._meta(), "dt": state.dt, "index": self.index,
+                "next_output": self.next_output, "next_checkpoint": self.next_checkpoint,
+                "limited_by": self.limited_by, "conservation0": self.conservation0,
+                "monitor": self.monitor.state(), "checks": totals}
+        extra = {"comparison": None if self.comparison is None else vars(self.comparison)}
+        return checkpoint.write(self.writer, self.out_dir / "checkpoints", state.step, sets,
+                                meta, extra, self.comm)
+
+    def _meta(self):
+        return {"time": self.state.t, "step": self.state.step, "scene": self.scene_dict,
+                "plan": self.plan.to_dict(), "ranks": self.comm.size,
+                "units": {f: FIELDS[f].unit for f in self.plan.fields},
+                "writer": self.writer.name}
+
+    def loop(self, max_steps, max_wall_time):
+        """Steps until t_end, ``max_steps``, a failure or a stop request; the exit status."""
+        scene, comm, state, solver, timers = self.scene, self.comm, self.state, self.solver, \
+            self.timers
+        monitor, comparison, root = self.monitor, self.comparison, self.root
+        observed = getattr(comparison, "observes", ())
+        sampled = hasattr(comparison, "sample") and not observed
+        step_fn = SCHEMES[self.plan.scheme]
+        t_end = scene.time.t_end
+        # During a step, the state already moved to t + dt (state.dt is the step's dt).
+        solver.guard = lambda s: check_on_all_ranks(comm, lambda: monitor.check_state(
+            s.particles, s.fluid, step=s.step + 1, time=s.t + s.dt, dt=s.dt))
+        self.progress = Progress(t_end, enabled=False if (self.quiet or not root) else None)
+        stop = StopRequest(comm, self.out_dir, max_wall_time)
+        self.failure, self.stopped = None, None
+        self.first_step, self.first_time = state.step, state.t
+        self.loop_start = clock.perf_counter()
+        self.before_loop = timers.totals()
+        status = 0
+        try:
+            while state.t < t_end * (1 - 1e-12):
+                if max_steps is not None and state.step >= max_steps:
+                    self.stopped = "max_steps"
+                    break
+                allowed, limiter = solver.time_step(state, self.terms)
+                dt = min(allowed, t_end - state.t)  # the last step lands on t_end
+                self.limited_by[limiter] = self.limited_by.get(limiter, 0) + 1
+                state.dt = dt
+                with timers.phase("step"):
+                    step_fn(state, solver, dt)
+                state.t += dt
+                state.step += 1
+                # The monitor judges the bound, not a last step shortened to hit t_end.
+                check_on_all_ranks(comm, lambda: monitor.check(
+                    state.particles, state.fluid, step=state.step, time=state.t, dt=allowed))
+                if observed or sampled:
+                    with timers.phase("observe"):
+                        self._observe(observed)
+                self.balancer.after_step(state)
+                if state.t >= self.next_output * (1 - 1e-12) and state.t < t_end * (1 - 1e-12):
+                    self.index += 1
+                    with timers.phase("output"):
+                        self.write_snapshot(self.index)
+                    self.next_output += self.interval
+                    if comm.size > 1:
+                        imbalance = self.balancer.output_interval(state)
+                        self.progress.note = f"imbalance {imbalance:.2f}"
+                if state.t >= self.next_checkpoint * (1 - 1e-12) and state.t < t_end * (1 - 1e-12):
+                    with timers.phase("output"):
+                        self.write_checkpoint()
+                    while self.next_checkpoint <= state.t * (1 + 1e-12):
+                        self.next_checkpoint += scene.output.checkpoint_interval
+                self.progress.update(state.t, dt, state.step)
+                reason = stop.agreed()
+                if reason is not None:
+                    self.stopped, status = reason, EXIT_STOPPED
+                    if reason == "stop file" and root:
+                        stop.stop_file.unlink(missing_ok=True)
+                    break
+        except HealthError as err:
+            status, self.failure = EXIT_HEALTH, err.report
+            if self.failure["step"] > state.step:  # caught inside the step, before it finished
+                state.step, state.t = self.failure["step"], self.failure["time"]
+            if root:
+                print(f"sphmpi: {err}", file=sys.stderr)
+        finally:
+            self.progress.close()
+            stop.close()
+        self.loop_time = clock.perf_counter() - self.loop_start
+        return status
+
+    def _observe(self, observed):
+        comm, state, comparison = self.comm, self.state, self.comparison
+        if observed:
+            view, fluid = _fluid_view(self.dist, state, observed)
+            if self.root:
+                comparison.observe(state.t, view, fluid)
+        else:
+            maxima = comm.max_array(comparison.sample(state.particles, state.fluid))
+            if self.root:
+                comparison.observe(state.t, None, None, maxima)
+
+    def finish(self, status):
+        """Final snapshot (and a checkpoint when stopped early), run card; the card on rank 0."""
+        comm, state, dist, scene = self.comm, self.state, self.dist, self.scene
+        phases = reduce_phases(comm.gather_object(_phases(self.timers, self.before_loop)) or [{}])
+        with self.timers.phase("output"):
+            final = self.write_snapshot(self.index + 1)
+            saved = self.write_checkpoint() if self.stopped and self.failure is None else None
+        if self.stopped and self.root:
+            print(f"sphmpi: stopped ({self.stopped}) at step {state.step}, t = {state.t:.6g}; "
+                  f"checkpoint {saved}; continue with --restart", file=sys.stderr)
+        view, fluid = _fluid_view(dist, state, ("x", "v", "m", "rho", "p"))
+        counts = comm.sum_ints([np.count_nonzero(state.particles["kind"][dist.owned_index(
+            state.particles)] == k) for k in range(len(SET_NAMES))])
+        halo = comm.sum_ints([dist.halo.n_halo, dist.halo.n_owned])
+        if not self.root:
+            return None
+        card = _card(scene, self.plan, state, phases, self.wall_start, self.loop_time,
+                     self.conservation0, self.comparison, self.failure, final, view, fluid,
+                     counts, state.step - self.first_step, state.t - self.first_time)
+        card["dt_limited_by"] = self.limited_by  # steps per bound that set dt
         card["ranks"] = comm.size
+        card["writer"] = self.writer.name
         card["halo_fraction"] = float(halo[0] / halo[1]) if halo[1] else 0.0
         card["load_balance"] = {"threshold": scene.parallel.rebalance_threshold,
-                                "rebalances": dist.rebalances, "history": balancer.history,
-                                "at_output": balancer.at_output}
-        write_run_card(out_dir / "run.json", card)
+                                "rebalances": dist.rebalances,
+                                "history": self.balancer.history,
+                                "at_output": self.balancer.at_output}
+        if self.stopped:
+            card["stopped"] = {"reason": self.stopped, "checkpoint": str(saved)}
+        write_run_card(self.out_dir / "run.json", card)
         print(format_summary(card))
-    return status, card
+        return card
+
+
+def run(scene, terms, out_dir, *, comm=None, max_steps=None, quiet=False, scene_dir=Path("."),
+        restart=False, max_wall_time=None):
+    """Run ``scene`` into ``out_dir`` on the ranks of ``comm``; returns (status, run card).
+
+    ``restart`` continues from the newest valid checkpoint in ``out_dir``;
+    ``max_steps`` stops (with a checkpoint) once the run reached that step;
+    ``max_wall_time`` (s) stops it like a signal.  Every rank returns the same
+    status; the run card is complete on rank 0.
+    """
+    one = _Run(scene, terms, out_dir, comm or SerialComm(), quiet, scene_dir)
+    if restart:
+        one.resume()
+    else:
+        one.start()
+    status = one.loop(max_steps, max_wall_time)
+    return status, one.finish(status)
 
 
 def _phases(timers, before_loop):
@@ -204,7 +358,7 @@ def _conserved(p, f):
 
 
 def _card(scene, plan, state, phases, wall_start, loop_time, conservation0, comparison,
-          failure, final, view, fluid, counts):
+          failure, final, view, fluid, counts, steps_taken, time_taken):
     import numba
 
     counts = {name: int(counts[k]) for k, name in enumerate(SET_NAMES) if name in plan.sets}
@@ -219,8 +373,9 @@ def _card(scene, plan, state, phases, wall_start, loop_time, conservation0, comp
                      "python": platform.python_version()},
         "steps": state.step, "sim_time": state.t, "wall_time_s": wall_time,
         "loop_time_s": loop_time,
-        "particle_steps_per_s": n_fluid * state.step / loop_time if loop_time > 0 else 0.0,
-        "sim_per_wall": state.t / loop_time if loop_time > 0 else 0.0,
+        "steps_this_run": steps_taken,
+        "particle_steps_per_s": n_fluid * steps_taken / loop_time if loop_time > 0 else 0.0,
+        "sim_per_wall": time_taken / loop_time if loop_time > 0 else 0.0,
         "phases": phases,
         "conservation": {"mass_drift": (now["mass"] - conservation0["mass"]) / scale,
                          "momentum": now["momentum"], "kinetic_energy": now["kinetic_energy"],

@@ -116,6 +116,14 @@ class OutputOptions:
     fields: tuple[str, ...] = option(("id", "x", "v", "rho", "p"),
                                      doc="fields written to snapshots")
     compression: bool = option(False, doc="gzip-compress snapshot datasets")
+    writer: Literal["auto", "gather", "rank_files", "mpio"] = option(
+        "auto", doc="how ranks write a snapshot: collective MPI-IO (mpio), a file per rank "
+                    "joined by virtual datasets (rank_files), or through rank 0 (gather); "
+                    "auto: gather on one rank, else mpio when h5py has MPI, else rank_files")
+    checkpoint_interval: float | None = option(
+        None, doc="simulated time between checkpoints (default: only when the run stops "
+                  "early: --max-steps, a signal, a stop file, --max-wall-time)", unit="s",
+        gt=0.0)
 
 
 @dataclass(frozen=True)

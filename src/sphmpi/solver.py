@@ -86,6 +86,16 @@ class Solver:
         checked first, so a run that blew up fails with a diagnosis instead of
         an oversized cell grid.
         """
+        self.prepare(state)
+        for stage in self.plan.stages:
+            self._run_stage(state, stage)
+            if stage.slot == "density" and after_density is not None:
+                after_density()
+                self.fresh -= self.integrated
+
+    def prepare(self, state):
+        """Halo and cell list of the current positions, without running a stage (what
+        a restart needs: the rates it saved are those of the uninterrupted run)."""
         p = state.particles
         if self.guard is not None and state.fluid is not None:
             self.guard(state)
@@ -107,11 +117,6 @@ class Solver:
             state.fluid = np.flatnonzero(fluid & owned)
             state.wall = np.flatnonzero(~fluid & owned)
             state.halo_fluid = np.flatnonzero(fluid & ~owned)
-        for stage in self.plan.stages:
-            self._run_stage(state, stage)
-            if stage.slot == "density" and after_density is not None:
-                after_density()
-                self.fresh -= self.integrated
 
     def density_rate(self, state):
         """The density stages alone, on the current cell list and particle order.

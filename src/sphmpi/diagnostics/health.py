@@ -71,6 +71,17 @@ class Monitor:
         self._dts = deque(maxlen=self.options.dt_window + 1)
         self.last_safe_dt = float("nan")
 
+    def state(self):
+        """What a checkpoint keeps of the monitor (the dt history and the baselines)."""
+        return {"dts": list(self._dts), "last_safe_dt": self.last_safe_dt,
+                "initial_neighbours": self.initial_neighbours}
+
+    def restore(self, saved):
+        self._dts.clear()
+        self._dts.extend(saved["dts"])
+        self.last_safe_dt = saved["last_safe_dt"]
+        self.initial_neighbours = saved["initial_neighbours"]
+
     def start(self, particles, fluid):
         self.initial_neighbours = float(np.mean(particles["nbrs"][fluid])) if len(fluid) else 0.0
 

@@ -134,34 +134,57 @@ def write_snapshot(path, sets, *, meta, compression=None):
     if compression not in _COMPRESSIONS:
         raise ValueError(f"compression must be one of {_COMPRESSIONS}, got {compression!r}")
     arrays = _checked_sets(sets)
-    attributes, json_keys = _encoded_meta(meta)
+    attributes, json_keys = encode_meta(meta)
 
+    def body(f):
+        write_meta(f, attributes, json_keys)
+        particles = f.create_group("particles", track_order=True)
+        for set_name, fields in arrays.items():
+            set_group = particles.create_group(set_name, track_order=True)
+            for field, data in fields.items():
+                set_group.create_dataset(field, data=data, **_filter_options(data, compression))
+
+    write_atomically(path, body)
+
+
+def temporary_name(path, tag=None):
+    """The name a file is written under before it is renamed to ``path``."""
+    return path.with_name(f".{path.name}.tmp-{os.getpid() if tag is None else tag}")
+
+
+def write_atomically(path, body, **file_options):
+    """Write the HDF5 file ``path`` by calling ``body(h5py.File)`` on a temporary file
+    that is flushed to the disk and renamed to ``path`` only once complete."""
     path = Path(path)
     if not path.parent.is_dir():
         raise FileNotFoundError(f"directory of snapshot {path} does not exist")
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp = temporary_name(path)
     try:
-        with h5py.File(tmp, "w", track_order=True) as f:
-            group = f.create_group("meta", track_order=True)
-            for key, value in attributes.items():
-                group.attrs[key] = value
-            group.attrs["json_keys"] = json.dumps(json_keys)
-            group.attrs["schema_version"] = SCHEMA_VERSION
-            group.attrs["sphmpi_version"] = __version__
-            particles = f.create_group("particles", track_order=True)
-            for set_name, fields in arrays.items():
-                set_group = particles.create_group(set_name, track_order=True)
-                for field, data in fields.items():
-                    set_group.create_dataset(field, data=data, **_filter_options(data, compression))
-        # Flush to the disk before the rename so that a power loss cannot leave
-        # the final name pointing at a file whose data never arrived.
-        with open(tmp, "rb") as handle:
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
+        with h5py.File(tmp, "w", track_order=True, **file_options) as f:
+            body(f)
+        publish(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
-    _fsync_directory(path.parent)
+
+
+def publish(tmp, path):
+    """Flush ``tmp`` to the disk, then rename it to ``path`` (so that a power loss cannot
+    leave the final name pointing at a file whose data never arrived)."""
+    with open(tmp, "rb") as handle:
+        os.fsync(handle.fileno())
+    os.replace(tmp, path)
+    _fsync_directory(Path(path).parent)
+
+
+def write_meta(f, attributes, json_keys):
+    """The ``/meta`` group of an open file (``attributes, json_keys`` from :func:`encode_meta`)."""
+    group = f.create_group("meta", track_order=True)
+    for key, value in attributes.items():
+        group.attrs[key] = value
+    group.attrs["json_keys"] = json.dumps(json_keys)
+    group.attrs["schema_version"] = SCHEMA_VERSION
+    group.attrs["sphmpi_version"] = __version__
 
 
 def read_snapshot(path, *, sort_by_id=False):
@@ -264,7 +287,7 @@ def _check_name(name, what):
         raise ValueError(f"invalid {what} {name!r}: need a non-empty string without '/'")
 
 
-def _encoded_meta(meta):
+def encode_meta(meta):
     """Split ``meta`` into native attributes and JSON-encoded ones."""
     if not isinstance(meta, Mapping):
         raise ValueError(f"meta must be a mapping, got {type(meta).__name__}")
