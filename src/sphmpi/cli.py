@@ -85,6 +85,12 @@ def _run(args, comm):
     return status
 
 
+def _export(args):
+    from sphmpi.io.export import export_command
+
+    return export_command(args.run_dir, args.format, args.out)
+
+
 def _docs(args):
     from sphmpi.scene import document_scene
 
@@ -138,6 +144,13 @@ def build_parser():
                            _plan)
     plan_p.add_argument("--json", action="store_true", help="machine-readable output")
     scene_command("validate", "check a scene and report every problem", _validate)
+    export_p = sub.add_parser("export", help="export a run's snapshots for ParaView")
+    export_p.add_argument("run_dir", type=Path, help="a run's output folder (or its snapshots)")
+    export_p.add_argument("--format", default="vtu", choices=("vtu", "xdmf"),
+                          help="vtu: one .vtu per snapshot and a .pvd series; xdmf: an index "
+                               "reading the HDF5 snapshots in place")
+    export_p.add_argument("--out", type=Path, help="where to write (default RUN_DIR/export)")
+    export_p.set_defaults(func=_export)
     sub.add_parser("docs", help="print the scene-file reference").set_defaults(func=_docs)
     sub.add_parser("kernels", help="list the smoothing kernels").set_defaults(func=_kernels)
     return parser

@@ -112,6 +112,7 @@ class _Run:
         self.comparison = make_comparison(scene, terms)
         self.limited_by = {}
         self.index = 0
+        self.written = None   # (step, path) of the newest snapshot
         interval = scene.output.interval or scene.time.t_end
         self.interval, self.next_output = interval, interval
         self.next_checkpoint = scene.output.checkpoint_interval or math.inf
@@ -152,7 +153,9 @@ class _Run:
         self.balancer.rebalance(state)
         with self.timers.phase("output"):
             self.write_snapshot(self.index)
-        self.conservation0 = _conserved(*_fluid_view(self.dist, state, ("m", "v")))
+        # Every rank keeps it: a checkpoint's /meta must be the same on all ranks.
+        self.conservation0 = comm.bcast_object(_conserved(*_fluid_view(self.dist, state,
+                                                                       ("m", "v"))))
 
     def resume(self):
         """Continue from the newest valid checkpoint in the output folder."""
@@ -183,6 +186,7 @@ class _Run:
         path = self.out_dir / "snapshots" / snapshot_name(index)
         self.writer.write(path, _local_sets(self.dist, self.state.particles,
                                             self.plan.output_fields), self._meta())
+        self.written = (self.state.step, path)
         return path
 
     def write_checkpoint(self):
@@ -291,7 +295,10 @@ class _Run:
         comm, state, dist, scene = self.comm, self.state, self.dist, self.scene
         phases = reduce_phases(comm.gather_object(_phases(self.timers, self.before_loop)) or [{}])
         with self.timers.phase("output"):
-            final = self.write_snapshot(self.index + 1)
+            if self.written is not None and self.written[0] == state.step:
+                final = self.written[1]    # this state is written already
+            else:
+                final = self.write_snapshot(self.index + 1)
             saved = self.write_checkpoint() if self.stopped and self.failure is None else None
         if self.stopped and self.root:
             print(f"sphmpi: stopped ({self.stopped}) at step {state.step}, t = {state.t:.6g}; "

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import random
 import shutil
+import zlib
 
 import h5py
 import numpy as np
@@ -159,6 +160,10 @@ class MpioWriter:
 
         comm = self.comm
         attributes, json_keys = encode_meta(meta)
+        # Collective metadata writes must carry the same values on every rank.
+        digest = float(zlib.crc32(repr(sorted(attributes.items())).encode()))
+        if comm.min(digest) != comm.max(digest):
+            raise ValueError(f"{path}: the ranks disagree on the snapshot's /meta")
         tmp = temporary_name(path, tag="mpio")
         layout = {}
         for set_name, fields in sets.items():
