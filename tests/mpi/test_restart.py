@@ -78,9 +78,11 @@ def test_a_damaged_newest_checkpoint_falls_back_one_generation(uninterrupted, tm
     run(2, "dam_break_2d", out, "--max-steps", 10)
     run(2, "dam_break_2d", out, "--max-steps", 20, "--restart")
     newest = out / "checkpoints" / "checkpoint_000000020.h5"
-    for pieces in out.glob("checkpoints/checkpoint_000000020.*.ranks"):
-        (pieces / "rank_00001.h5").write_bytes(b"not hdf5")   # one rank's piece is damaged
-    assert newest.exists()
+    pieces = list(out.glob("checkpoints/checkpoint_000000020.*.ranks"))
+    if pieces:   # rank files: one rank's piece is damaged, the joining file is intact
+        (pieces[0] / "rank_00001.h5").write_bytes(b"not hdf5")
+    else:        # one file (MPI-IO): its second half is lost
+        newest.write_bytes(newest.read_bytes()[:newest.stat().st_size // 2])
     done = run(2, "dam_break_2d", out, "--max-steps", 40, "--restart")
     assert "skipped damaged checkpoint" in done.stderr and "step 10" in done.stderr
     assert_same(uninterrupted["dam_break_2d"], final_state(out))
