@@ -178,9 +178,11 @@ class _Run:
         self.monitor.restore(meta["monitor"])
         if self.comparison is not None and extra["comparison"] is not None:
             self.comparison.__dict__.update(extra["comparison"])
-        # The saved rates are the uninterrupted run's: rebuild halo and cells only.
+        # The saved rates are the uninterrupted run's: rebuild halo and cells only,
+        # then cut by the saved interaction counts (nbrs), the decomposition's hint.
         with self.timers.phase("compile"):
             self.solver.prepare(state)
+        self.balancer.rebalance(state)
 
     def write_snapshot(self, index):
         path = self.out_dir / "snapshots" / snapshot_name(index)
