@@ -309,6 +309,7 @@ class _Run:
         counts = comm.sum_ints([np.count_nonzero(state.particles["kind"][dist.owned_index(
             state.particles)] == k) for k in range(len(SET_NAMES))])
         halo = comm.sum_ints([dist.halo.n_halo, dist.halo.n_owned])
+        nbrs = comm.sum_ints([state.particles["nbrs"][state.fluid].sum(), len(state.fluid)])
         if not self.root:
             return None
         card = _card(scene, self.plan, state, phases, self.wall_start, self.loop_time,
@@ -318,6 +319,7 @@ class _Run:
         card["ranks"] = comm.size
         card["writer"] = self.writer.name
         card["halo_fraction"] = float(halo[0] / halo[1]) if halo[1] else 0.0
+        card["mean_neighbours"] = float(nbrs[0] / nbrs[1]) if nbrs[1] else 0.0
         card["load_balance"] = {"threshold": scene.parallel.rebalance_threshold,
                                 "rebalances": dist.rebalances,
                                 "history": self.balancer.history,

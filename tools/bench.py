@@ -1,0 +1,170 @@
+"""Single-rank performance of the WCSPH solver from 1e4 to 1e6 particles.
+
+    python tools/bench.py --out results/bench [--sizes 1e4 1e5 1e6] [--steps 20] [--repeat 3]
+
+For the 2-D dam break and the 3-D dam break, at each particle count (set by dx),
+runs ``sphmpi run`` for ``--steps`` steps in a subprocess, ``--repeat`` times,
+and keeps the median loop.  From the run card: ns per fluid particle-step (and
+particle-steps per second), the mean neighbour count, the cell-list build time
+per particle (``neighbour_search``), each sweep's pair evaluations per second
+(fluid particles x mean neighbours x calls / stage time; the density sweep runs
+twice per leapfrog step) and the peak resident memory per particle.  Once per
+scene, at the smallest size: the cold start (empty compile caches) and the
+cached start (second run), each the wall time to the first step.  Writes
+``bench.json``, ``bench.csv`` and, with matplotlib, ``bench.png`` (ns per
+particle-step against N, log-log, with the fitted slope).  A tool, not a test:
+timings never enter the test suite.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from sphmpi.scene import load_scene  # noqa: E402
+
+SCENES = {"dam_break_2d": 2, "dam_break_3d": 3}
+SWEEPS = {"density": 2, "wall": 1, "forces": 1, "density_gradient": 2}  # calls per kdk step
+
+
+def fluid_dx(case, n):
+    """dx giving about n fluid particles and a whole number of them along every box edge."""
+    scene, _ = load_scene(ROOT / "cases" / f"{case}.toml")
+    boxes = scene.fluid.boxes
+    volume = sum(math.prod(u - lo for lo, u in zip(b.lower, b.upper)) for b in boxes)
+    edges = [u - lo for b in boxes for lo, u in zip(b.lower, b.upper)]
+    short = min(edges)
+    k = max(1, round(short / (volume / n) ** (1.0 / scene.dimension)))
+    for step in range(200):   # the nearest k that divides every edge into whole cells
+        for candidate in (k + step, k - step):
+            dx = short / candidate if candidate > 0 else None
+            if dx and all(abs(e / dx - round(e / dx)) < 1e-6 for e in edges):
+                return dx
+    raise SystemExit(f"{case}: no dx near {short / k:g} divides the fluid boxes")
+
+
+def run(case, dx, steps, out, env=None):
+    """(run card, wall seconds of the whole process, peak RSS bytes of the child)."""
+    argv = [sys.executable, "-c",
+            "import resource, sys; from sphmpi.cli import main; status = main(sys.argv[1:]); "
+            "print('PEAK_RSS', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss); "
+            "sys.exit(status)",
+            "run", str(ROOT / "cases" / f"{case}.toml"), "--out", str(out), "--quiet",
+            "--max-steps", str(steps), "--set", f"dx={dx!r}", "--set", "output.fields=[]"]
+    start = time.perf_counter()
+    done = subprocess.run(argv, capture_output=True, text=True, env=env)
+    wall = time.perf_counter() - start
+    if done.returncode != 0:
+        raise SystemExit(f"{case} at dx={dx} failed:\n{done.stderr[-3000:]}")
+    peak = int(next(line.split()[1] for line in done.stdout.splitlines()
+                    if line.startswith("PEAK_RSS"))) * 1024
+    return json.loads((out / "run.json").read_text()), wall, peak
+
+
+def measure(case, n, steps, repeat, work):
+    dx = fluid_dx(case, n)
+    results = [run(case, dx, steps, work / f"{case}-{n}-{k}") for k in range(repeat)]
+    card, wall, peak = sorted(results, key=lambda r: r[0]["loop_time_s"])[len(results) // 2]
+    fluid = card["n_particles"]["fluid"]
+    total = sum(card["n_particles"].values())
+    phases = {k: v["max"] for k, v in card["phases"].items()}
+    loop, taken = card["loop_time_s"], card["steps_this_run"]
+    neighbours = card["mean_neighbours"]
+    row = {"case": case, "dx": dx, "fluid": fluid, "particles": total, "steps": taken,
+           "loop_s": loop, "ns_per_particle_step": 1e9 * loop / (fluid * taken),
+           "particle_steps_per_s": fluid * taken / loop, "mean_neighbours": neighbours,
+           "cell_list_ns_per_particle": 1e9 * phases.get("neighbour_search", 0.0) /
+           (total * (taken + 1)), "peak_rss_bytes": peak, "peak_bytes_per_particle": peak / total,
+           "loop_times_s": [r[0]["loop_time_s"] for r in results]}
+    for sweep, calls in SWEEPS.items():
+        if sweep in phases and phases[sweep] > 0:
+            targets = total - fluid if sweep == "wall" else fluid
+            row[f"{sweep}_pairs_per_s"] = targets * neighbours * calls * (taken + 1) / phases[sweep]
+    return row
+
+
+def starts(case, n, work):
+    """(cold, cached) wall seconds to the first step, at n particles."""
+    dx = fluid_dx(case, n)
+    with tempfile.TemporaryDirectory() as empty:
+        env = {**os.environ, "SPHMPI_CACHE_DIR": f"{empty}/codegen",
+               "NUMBA_CACHE_DIR": f"{empty}/numba"}
+        times = []
+        for k in range(2):
+            card, wall, _ = run(case, dx, 1, work / f"{case}-start-{k}", env=env)
+            times.append(wall - card["loop_time_s"])
+    return times
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--sizes", type=float, nargs="+", default=[1e4, 1e5, 1e6])
+    parser.add_argument("--steps", type=int, default=20)
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--scenes", nargs="+", default=list(SCENES), choices=list(SCENES))
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "bench")
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    rows, start_times = [], {}
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        for case in args.scenes:
+            cold, cached = starts(case, int(args.sizes[0]), work)
+            start_times[case] = {"cold_s": cold, "cached_s": cached}
+            print(f"{case}: cold start {cold:.1f} s, cached start {cached:.2f} s", flush=True)
+            for n in args.sizes:
+                row = measure(case, int(n), args.steps, args.repeat, work)
+                rows.append(row)
+                print(f"{case}: {row['fluid']:>9} fluid  {row['ns_per_particle_step']:7.0f} "
+                      f"ns/particle-step  {row['mean_neighbours']:5.1f} neighbours  "
+                      f"cell list {row['cell_list_ns_per_particle']:5.1f} ns/particle  "
+                      f"peak {row['peak_bytes_per_particle']:6.0f} B/particle", flush=True)
+    slopes = {}
+    for case in args.scenes:
+        mine = [r for r in rows if r["case"] == case]
+        if len(mine) > 1:
+            n = np.log([r["fluid"] for r in mine])
+            cost = np.log([r["loop_s"] / r["steps"] for r in mine])
+            slopes[case] = float(np.polyfit(n, cost, 1)[0])
+            print(f"{case}: cost per step ~ N^{slopes[case]:.3f}")
+    (args.out / "bench.json").write_text(json.dumps(
+        {"rows": rows, "starts": start_times, "slopes": slopes}, indent=2))
+    with open(args.out / "bench.csv", "w", newline="") as f:
+        keys = [k for k in rows[0] if k != "loop_times_s"]
+        writer = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return
+    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    for case in args.scenes:
+        mine = [r for r in rows if r["case"] == case]
+        label = f"{case}" + (f" (slope {slopes[case]:.2f})" if case in slopes else "")
+        ax.loglog([r["fluid"] for r in mine], [r["ns_per_particle_step"] for r in mine], "o-",
+                  label=label)
+    ax.set_xlabel("fluid particles")
+    ax.set_ylabel("ns per particle-step (1 rank, 1 thread)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(args.out / "bench.png", dpi=120)
+
+
+if __name__ == "__main__":
+    main()
