@@ -124,9 +124,10 @@ class _Run:
     def _layers(self, particles):
         scene, plan, comm = self.scene, self.plan, self.comm
         h = scene.kernel.h_over_dx * scene.dx
-        self.dist = Distribution.start(comm, particles, lower=scene.domain.lower,
-                                       upper=scene.domain.upper, periodic=plan.periodic,
-                                       radius=plan.support * h, reach=REACH)
+        with self.timers.phase("setup"):
+            self.dist = Distribution.start(comm, particles, lower=scene.domain.lower,
+                                           upper=scene.domain.upper, periodic=plan.periodic,
+                                           radius=plan.support * h, reach=REACH)
         with self.timers.phase("compile"):
             module = compile_plan(plan, threads=scene.parallel.threads)
         self.solver = Solver(plan, scene, module,
@@ -144,7 +145,7 @@ class _Run:
         with self.timers.phase("setup"):
             particles = make_particles(self.scene, self.terms, self.plan,
                                        scene_dir=self.scene_dir)
-            self._layers(particles)
+        self._layers(particles)
         state, comm = self.state, self.comm
         with self.timers.phase("compile"):  # the first evaluation compiles or loads the stages
             self.solver.rates(state)
@@ -163,7 +164,8 @@ class _Run:
             snapshot, extra, path, skipped = checkpoint.latest(self.out_dir / "checkpoints")
             meta = snapshot.meta
             _check_same_scene(self.scene_dict, meta["scene"])
-            self._layers(_particles_from(snapshot, self.plan, self.plan.dim))
+            particles = _particles_from(snapshot, self.plan, self.plan.dim)
+        self._layers(particles)
         if self.root:
             for damaged, why in skipped:
                 print(f"sphmpi: skipped damaged checkpoint {damaged}: {why}", file=sys.stderr)
