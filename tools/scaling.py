@@ -21,6 +21,7 @@ import csv
 import json
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -44,11 +45,16 @@ def run_once(case, ranks, dx, steps, out, extra):
 def measure(case, ranks, dx, steps, out, repeat, extra):
     cards = [run_once(case, ranks, dx, steps, out / f"r{ranks}-{k}", extra)
              for k in range(repeat)]
+    return summarise(cards, dx)
+
+
+def summarise(cards, dx):
+    """One table row from the run cards of repeats of one run (the median one's)."""
     card = sorted(cards, key=lambda c: c["loop_time_s"])[len(cards) // 2]  # the median run
     phases = card["phases"]
     loop = card["loop_time_s"]
     n = sum(card["n_particles"].values())
-    return {"ranks": ranks, "dx": dx, "particles": n, "fluid": card["n_particles"]["fluid"],
+    return {"ranks": card["ranks"], "dx": dx, "particles": n, "fluid": card["n_particles"]["fluid"],
             "steps": card["steps"], "loop_time_s": loop,
             "loop_times_s": [c["loop_time_s"] for c in cards],
             "ns_per_particle_step": 1e9 * loop / (card["n_particles"]["fluid"] * card["steps"]),
@@ -57,34 +63,64 @@ def measure(case, ranks, dx, steps, out, repeat, extra):
             "phases": phases, "load_balance": card["load_balance"]}
 
 
+def from_cards(folders):
+    """Rows from finished run folders (run.json and scene.toml), e.g. the SLURM
+    scripts' ``$OUT/strong/n*``, in order of rank count."""
+    rows = [summarise([json.loads((Path(f) / "run.json").read_text())],
+                      tomllib.loads((Path(f) / "scene.toml").read_text())["dx"])
+            for f in folders]
+    return sorted(rows, key=lambda r: r["ranks"])
+
+
+def efficiency(rows, weak):
+    base = rows[0]
+    for r in rows:
+        speedup = base["loop_time_s"] / r["loop_time_s"]
+        r["efficiency"] = (speedup * base["ranks"] / r["ranks"] if not weak else
+                           base["loop_time_s"] * (r["particles"] / base["particles"])
+                           * base["ranks"] / r["ranks"] / r["loop_time_s"])
+
+
+def report(r):
+    print(f"{r['ranks']:>3} ranks  {r['fluid']:>8} fluid  loop {r['loop_time_s']:8.2f} s  "
+          f"{r['ns_per_particle_step']:7.0f} ns/particle-step  efficiency "
+          f"{100 * r['efficiency']:5.1f} %  halo/owned {r['halo_fraction']:.3f}  "
+          f"halo share {100 * r['halo_share']:4.1f} %", flush=True)
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--case", default="dam_break_2d")
-    parser.add_argument("--dx", type=float, required=True, help="dx of the 1-rank run")
+    parser.add_argument("--dx", type=float, help="dx of the 1-rank run (not with --from-cards)")
     parser.add_argument("--ranks", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--steps", type=int, default=40)
     parser.add_argument("--repeat", type=int, default=1)
     parser.add_argument("--weak", action="store_true", help="weak instead of strong scaling")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="extra scene overrides for every run")
+    parser.add_argument("--from-cards", type=Path, nargs="+", metavar="RUN_DIR",
+                        help="tabulate finished runs (e.g. slurm/*_scaling.sbatch's "
+                             "$OUT/strong/n*) instead of running")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "scaling")
     args = parser.parse_args(argv)
+    if args.from_cards is None and args.dx is None:
+        parser.error("--dx is required unless --from-cards is given")
     args.out.mkdir(parents=True, exist_ok=True)
-    dim = load_scene(ROOT / "cases" / f"{args.case}.toml")[0].dimension
-    rows = []
-    for ranks in args.ranks:
-        dx = args.dx / ranks ** (1.0 / dim) if args.weak else args.dx
-        rows.append(measure(args.case, ranks, dx, args.steps, args.out, args.repeat, args.set))
-        base = rows[0]
-        speedup = base["loop_time_s"] / rows[-1]["loop_time_s"]
-        rows[-1]["efficiency"] = (speedup * base["ranks"] / ranks if not args.weak else
-                                  base["loop_time_s"] * (rows[-1]["particles"] / base["particles"])
-                                  * base["ranks"] / ranks / rows[-1]["loop_time_s"])
-        r = rows[-1]
-        print(f"{ranks:>3} ranks  {r['fluid']:>8} fluid  loop {r['loop_time_s']:8.2f} s  "
-              f"{r['ns_per_particle_step']:7.0f} ns/particle-step  efficiency "
-              f"{100 * r['efficiency']:5.1f} %  halo/owned {r['halo_fraction']:.3f}  "
-              f"halo share {100 * r['halo_share']:4.1f} %", flush=True)
+    if args.from_cards:
+        rows = from_cards(args.from_cards)
+        args.case = tomllib.loads((args.from_cards[0] / "scene.toml").read_text())["name"]
+        efficiency(rows, args.weak)
+        for r in rows:
+            report(r)
+    else:
+        dim = load_scene(ROOT / "cases" / f"{args.case}.toml")[0].dimension
+        rows = []
+        for ranks in args.ranks:
+            dx = args.dx / ranks ** (1.0 / dim) if args.weak else args.dx
+            rows.append(measure(args.case, ranks, dx, args.steps, args.out, args.repeat,
+                                args.set))
+            efficiency(rows, args.weak)
+            report(rows[-1])
     kind = "weak" if args.weak else "strong"
     (args.out / "scaling.json").write_text(json.dumps({"case": args.case, "kind": kind,
                                                        "rows": rows}, indent=2))

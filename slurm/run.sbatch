@@ -1,0 +1,374 @@
+#!/bin/bash
+# One production run of an sphmpi scene under SLURM, continued job after job.
+#
+#   sbatch slurm/run.sbatch                                      # the defaults below
+#   sbatch --export=ALL,SCENE=cases/dam_break_3d.toml,OUT=$SCRATCH/db3d slurm/run.sbatch
+#   SCENE=cases/taylor_green_2d.toml DRY_RUN=1 bash slurm/run.sbatch   # print, run nothing
+#
+# What a job does:
+#  1. points the compiled-code caches (SPHMPI_CACHE_DIR, NUMBA_CACHE_DIR) at a shared
+#     file system and, on the first job of a run, warms them with one serial step, so
+#     the ranks load compiled code instead of compiling it;
+#  2. sets threads and pinning: THREADS threads per rank on the CPUs srun binds to it;
+#  3. runs `srun python -m sphmpi run SCENE --out OUT [--restart] ...`, with --restart
+#     once OUT holds a checkpoint;
+#  4. SLURM sends SIGUSR1 to this shell 300 s before the time limit (--signal=B:...);
+#     the shell forwards it to the launcher (srun and mpiexec pass it on to every rank)
+#     and, in case a launcher does not, also creates OUT/stop, which rank 0 checks after
+#     every step. sphmpi stops all ranks after the same step, writes a checkpoint and
+#     exits with status 4;
+#  5. on status 4 after the warning (or after --max-wall-time) it submits itself again,
+#     at most SPHMPI_MAX_RESUBMITS times, and only while the run makes progress; on 0 it
+#     ends; any other status (2 invalid scene, 3 health monitor, ...) is the job's status.
+#
+# Why "B:": without it SLURM signals every job step (the srun tasks) but not this shell,
+# which then could not tell a time-limit warning from a `scancel`. With it only this
+# shell is signalled, so it forwards the signal itself: that reaches the ranks under
+# srun and under mpiexec alike (MPICH's and Open MPI's mpiexec forward SIGUSR1).
+#
+# Ending a chain: `touch OUT/stop` stops the run with a checkpoint and no resubmission;
+# `scancel` (SIGTERM) checkpoints too and is not resubmitted either. To continue later,
+# submit again: a checkpoint in OUT makes it a restart.
+#
+# Variables (environment or `sbatch --export=ALL,NAME=value,...`), with defaults:
+#   SCENE      scene file                                    cases/dam_break_2d.toml
+#   OUT        run folder                                    out/<scene file name>
+#   EXTRA      more `sphmpi run` arguments (shell words), e.g. "--set dx=0.001"
+#   LAUNCHER   srun, or mpiexec for clusters without srun's MPI integration    srun
+#   SRUN_MPI   srun --mpi plugin (pmix, pmi2, ...), if the site's default is none
+#   MPIEXEC    the mpiexec to use (default: the venv's, else the one on PATH)
+#   MPIEXEC_FLAGS  binding flags for mpiexec; "auto": MPICH -bind-to core:C, Open MPI
+#              --map-by slot:PE=C --bind-to core (C = CPUs per rank); empty: none  auto
+#   PYTHON     the Python that has sphmpi installed                          python
+#   THREADS    threads per rank (sphmpi --threads)             SLURM_CPUS_PER_TASK
+#   RESTART    auto (if OUT holds a checkpoint), yes, no                       auto
+#   WARMUP     auto (only when not restarting), yes, no                        auto
+#   WARMUP_ARGS  arguments for the warm-up only, e.g. "--set dx=0.01" (coarser: the
+#              compiled code does not depend on dx; the warm-up's output is discarded)
+#   SPHMPI_CACHE_DIR   generated Numba modules          $HOME/.cache/sphmpi
+#   NUMBA_CACHE_DIR    Numba's cache of library functions   $SPHMPI_CACHE_DIR/numba
+#   SPHMPI_MAX_RESUBMITS  most resubmissions of one chain                     20
+#   SPHMPI_RESUBMITS   resubmissions so far (set by the script itself)         0
+#   DRY_RUN=1 (or the argument --dry-run): print the environment and the exact warm-up,
+#              run and resubmit commands, run nothing; works without SLURM, filling the
+#              SLURM_* values from the #SBATCH lines below. SIMULATED_STATUS (default 4)
+#              and SIMULATED_SIGNAL (USR1, TERM or empty) play the run's exit status and
+#              the signal this shell got, to show what would follow.
+#
+#SBATCH --job-name=sphmpi
+#SBATCH --nodes=2
+#SBATCH --ntasks-per-node=32
+# CPUs per rank: THREADS defaults to this; srun pins each rank to that many cores.
+#SBATCH --cpus-per-task=1
+#SBATCH --time=24:00:00
+# SIGUSR1 to this shell 300 s before the limit: time to finish a step and checkpoint.
+#SBATCH --signal=B:USR1@300
+#SBATCH --output=%x-%j.out
+# Site specific, e.g.:  #SBATCH --partition=...  #SBATCH --account=...
+
+set -uo pipefail
+
+SCRIPT=${SPHMPI_SCRIPT:-$0}
+[[ $SCRIPT == /* ]] || SCRIPT=$PWD/$SCRIPT
+DRY_RUN=${DRY_RUN:-0}
+for arg in "$@"; do
+    [[ $arg == --dry-run ]] && DRY_RUN=1
+done
+
+SCENE=${SCENE:-cases/dam_break_2d.toml}
+OUT=${OUT:-out/$(basename "$SCENE" .toml)}
+EXTRA=${EXTRA:-}
+LAUNCHER=${LAUNCHER:-srun}
+SRUN_MPI=${SRUN_MPI:-}
+MPIEXEC=${MPIEXEC:-}
+MPIEXEC_FLAGS=${MPIEXEC_FLAGS-auto}
+PYTHON=${PYTHON:-python}
+RESTART=${RESTART:-auto}
+WARMUP=${WARMUP:-auto}
+WARMUP_ARGS=${WARMUP_ARGS:-}
+SPHMPI_MAX_RESUBMITS=${SPHMPI_MAX_RESUBMITS:-20}
+SPHMPI_RESUBMITS=${SPHMPI_RESUBMITS:-0}
+SPHMPI_LAST_STEP=${SPHMPI_LAST_STEP:-}
+SPHMPI_SBATCH=${SPHMPI_SBATCH:-sbatch}
+
+say() { printf 'sphmpi-slurm: %s\n' "$*" >&2; }
+
+# A command as one line that a shell (and Python's shlex) reads back into the same words.
+quote_cmd() {
+    local word out=()
+    for word in "$@"; do
+        if [[ $word =~ ^[A-Za-z0-9_./=:,@%+-]+$ ]]; then
+            out+=("$word")
+        else
+            out+=("'${word//\'/\'\\\'\'}'")
+        fi
+    done
+    printf '%s\n' "${out[*]}"
+}
+
+# Print "label: command": the job log shows exactly what runs (and a dry run, what would).
+show() {
+    local label=$1
+    shift
+    printf '%s: %s\n' "$label" "$(quote_cmd "$@")"
+}
+
+# The value of an #SBATCH option of this script (the defaults of a dry run).
+header() { sed -n "s/^#SBATCH --$1=//p" "$SCRIPT" | head -n 1; }
+
+# Outside SLURM (a dry run, or a local run with LAUNCHER=mpiexec) take the job's shape
+# from the #SBATCH lines; values already in the environment win.
+IN_SLURM=0
+if [[ -n ${SLURM_JOB_ID:-} ]]; then
+    IN_SLURM=1
+else
+    : "${SLURM_JOB_ID:=0}"
+    : "${SLURM_JOB_NAME:=$(header job-name)}"
+    : "${SLURM_JOB_NUM_NODES:=$(header nodes)}"
+    : "${SLURM_NTASKS_PER_NODE:=$(header ntasks-per-node)}"
+    : "${SLURM_CPUS_PER_TASK:=$(header cpus-per-task)}"
+    : "${SLURM_NTASKS:=$((SLURM_JOB_NUM_NODES * SLURM_NTASKS_PER_NODE))}"
+fi
+
+NODES=$SLURM_JOB_NUM_NODES
+NTASKS=$SLURM_NTASKS
+CPUS=${SLURM_CPUS_PER_TASK:-1}
+THREADS=${THREADS:-$CPUS}
+
+# Absolute paths: a resubmitted job must find the same scene and folder.
+[[ $SCENE == /* ]] || SCENE=$PWD/$SCENE
+[[ $OUT == /* ]] || OUT=$PWD/$OUT
+
+# EXTRA and WARMUP_ARGS are shell words, so quoted values keep their spaces.
+extra=()
+warmup_args=()
+eval "extra=($EXTRA)"
+eval "warmup_args=($WARMUP_ARGS)"
+
+# Compiled code on the shared file system; threads per rank for every library.
+export SPHMPI_CACHE_DIR=${SPHMPI_CACHE_DIR:-$HOME/.cache/sphmpi}
+export NUMBA_CACHE_DIR=${NUMBA_CACHE_DIR:-$SPHMPI_CACHE_DIR/numba}
+export OMP_NUM_THREADS=$THREADS NUMBA_NUM_THREADS=$THREADS
+export SCENE OUT EXTRA LAUNCHER SRUN_MPI MPIEXEC MPIEXEC_FLAGS PYTHON THREADS WARMUP WARMUP_ARGS
+export SPHMPI_MAX_RESUBMITS
+printf 'env: %s\n' "$(quote_cmd "SPHMPI_CACHE_DIR=$SPHMPI_CACHE_DIR" \
+    "NUMBA_CACHE_DIR=$NUMBA_CACHE_DIR" "OMP_NUM_THREADS=$OMP_NUM_THREADS" \
+    "NUMBA_NUM_THREADS=$NUMBA_NUM_THREADS")"
+
+has_checkpoint() { compgen -G "$OUT/checkpoints/checkpoint_*.h5" >/dev/null; }
+
+case $RESTART in
+    auto) if has_checkpoint; then restart=(--restart); else restart=(); fi ;;
+    yes) restart=(--restart) ;;
+    no) restart=() ;;
+    *) say "RESTART must be auto, yes or no, not '$RESTART'"; exit 2 ;;
+esac
+
+# The warm-up: one serial step compiles and caches everything the scene needs (the
+# --threads variant too). Later jobs of the chain restart and find the cache warm
+# (rank 0 compiles first anyway if it is not), so by default only a fresh start warms.
+case $WARMUP in
+    auto) if ((${#restart[@]})); then warm=0; else warm=1; fi ;;
+    yes) warm=1 ;;
+    no) warm=0 ;;
+    *) say "WARMUP must be auto, yes or no, not '$WARMUP'"; exit 2 ;;
+esac
+WARM_DIR=${TMPDIR:-/tmp}/sphmpi-warmup-$SLURM_JOB_ID
+warmup_cmd=("$PYTHON" -m sphmpi run "$SCENE" --out "$WARM_DIR" "${extra[@]}"
+            --threads "$THREADS" "${warmup_args[@]}" --max-steps 1 --quiet)
+
+sphmpi_argv=("$PYTHON" -m sphmpi run "$SCENE" --out "$OUT" "${restart[@]}"
+             --threads "$THREADS" "${extra[@]}")
+case $LAUNCHER in
+    srun)
+        run_cmd=(srun --nodes="$NODES" --ntasks="$NTASKS" --cpus-per-task="$CPUS"
+                 --cpu-bind=cores --kill-on-bad-exit=1)
+        [[ -n $SRUN_MPI ]] && run_cmd+=(--mpi="$SRUN_MPI")
+        run_cmd+=("${sphmpi_argv[@]}")
+        ;;
+    mpiexec)
+        # The package's launcher helper knows MPICH's and Open MPI's flags.
+        mapfile -d '' run_cmd < <("$PYTHON" - "$NTASKS" "$CPUS" "$MPIEXEC" "$MPIEXEC_FLAGS" \
+                                  "${sphmpi_argv[@]}" <<'PY'
+import shlex, sys
+from sphmpi.parallel.launch import find_mpiexec, mpi_flavour, mpiexec_command
+n, cpus, exe, flags, *argv = sys.argv[1:]
+exe = exe or find_mpiexec()
+if flags == "auto":
+    flags = {"mpich": f"-bind-to core:{cpus}",
+             "openmpi": f"--map-by slot:PE={cpus} --bind-to core"}.get(mpi_flavour(exe), "")
+cmd = mpiexec_command(int(n), argv, mpiexec=exe)
+at = cmd.index("-n")
+sys.stdout.write("\0".join(cmd[:at] + shlex.split(flags) + cmd[at:]))
+PY
+        )
+        if ((${#run_cmd[@]} == 0)); then
+            say "could not build the mpiexec command with $PYTHON (is sphmpi installed?)"
+            exit 2
+        fi
+        ;;
+    *) say "LAUNCHER must be srun or mpiexec, not '$LAUNCHER'"; exit 2 ;;
+esac
+
+# --- the signal: forwarded to the ranks; the stop file is the fallback ---------------
+# Our stop file says so, so a later job can tell it from one a user created.
+STOP_MARK="created by sphmpi's slurm/run.sbatch on SIGUSR1"
+warned=0
+cancelled=0
+made_stop_file=0
+run_pid=
+# shellcheck disable=SC2317  # the handlers run from the traps below
+on_usr1() {
+    warned=1
+    say "SIGUSR1 (time limit near): asking the run to checkpoint and stop"
+    [[ -n $run_pid ]] && kill -USR1 "$run_pid" 2>/dev/null
+    if [[ ! -e $OUT/stop ]]; then
+        echo "$STOP_MARK" >"$OUT/stop" && made_stop_file=1
+    fi
+}
+# shellcheck disable=SC2317
+on_term() {
+    # scancel or the time limit itself: SLURM signals the ranks too. No resubmission.
+    cancelled=1
+    say "SIGTERM: the job is being cancelled; no resubmission"
+}
+
+# --- what follows a run: the decision, exercised in a dry run too --------------------
+# next_action STATUS REASON STEPS -> done | resubmit | stopped | limit | stalled | failed
+next_action() {
+    local status=$1 reason=$2 steps=$3
+    if ((status == 0)); then echo "done"; return; fi
+    if ((status != 4)); then echo "failed"; return; fi
+    if ((cancelled)); then echo "stopped"; return; fi
+    if [[ $reason == "stop file" ]] && ((!warned)); then echo "stopped"; return; fi
+    if ((SPHMPI_RESUBMITS >= SPHMPI_MAX_RESUBMITS)); then echo "limit"; return; fi
+    if [[ -n $steps && -n $SPHMPI_LAST_STEP ]] && ((steps <= SPHMPI_LAST_STEP)); then
+        echo "stalled"; return
+    fi
+    echo "resubmit"
+}
+
+# A field of the run card (empty when absent).
+card_field() {
+    [[ -f $OUT/run.json ]] || return 0
+    "$PYTHON" - "$OUT/run.json" "$1" <<'PY' 2>/dev/null
+import json, sys
+card = json.load(open(sys.argv[1]))
+value = {"reason": (card.get("stopped") or {}).get("reason", ""),
+         "steps": card.get("steps", ""), "ranks": card.get("ranks", "")}[sys.argv[2]]
+print(value)
+PY
+}
+
+time_limit() {
+    if ((IN_SLURM)) && command -v squeue >/dev/null; then
+        squeue -h -j "$SLURM_JOB_ID" -o %l 2>/dev/null | head -n 1
+    else
+        header time
+    fi
+}
+
+resubmit_cmd() {
+    local steps=$1 limit
+    local next=$((SPHMPI_RESUBMITS + 1))
+    local cmd=("$SPHMPI_SBATCH" --parsable
+        "--export=ALL,SPHMPI_RESUBMITS=$next,SPHMPI_LAST_STEP=$steps,RESTART=yes"
+        --dependency="afterany:$SLURM_JOB_ID" --job-name="$SLURM_JOB_NAME"
+        --nodes="$NODES")
+    if [[ -n ${SLURM_NTASKS_PER_NODE:-} ]]; then
+        cmd+=(--ntasks-per-node="$SLURM_NTASKS_PER_NODE")
+    else
+        cmd+=(--ntasks="$NTASKS")
+    fi
+    cmd+=(--cpus-per-task="$CPUS")
+    limit=$(time_limit)
+    [[ -n $limit && $limit != UNLIMITED && $limit != INVALID ]] && cmd+=(--time="$limit")
+    [[ -n ${SLURM_JOB_PARTITION:-} ]] && cmd+=(--partition="$SLURM_JOB_PARTITION")
+    [[ -n ${SLURM_JOB_ACCOUNT:-} ]] && cmd+=(--account="$SLURM_JOB_ACCOUNT")
+    [[ -n ${SLURM_JOB_QOS:-} ]] && cmd+=(--qos="$SLURM_JOB_QOS")
+    cmd+=("$SCRIPT")
+    printf '%s\0' "${cmd[@]}"
+}
+
+# --- run -----------------------------------------------------------------------------
+say "job $SLURM_JOB_ID: $NODES nodes, $NTASKS ranks x $THREADS threads, resubmission" \
+    "$SPHMPI_RESUBMITS of at most $SPHMPI_MAX_RESUBMITS"
+if ((warm)); then
+    show warmup "${warmup_cmd[@]}"
+else
+    say "warm-up skipped (WARMUP=$WARMUP, ${restart[*]:-fresh start})"
+fi
+show run "${run_cmd[@]}"
+
+if [[ $DRY_RUN == 1 ]]; then
+    status=${SIMULATED_STATUS:-4}
+    case ${SIMULATED_SIGNAL:-} in
+        USR1) warned=1 ;;
+        TERM) cancelled=1 ;;
+    esac
+    say "dry run: the run's exit status is taken as $status"
+else
+    mkdir -p "$OUT" "$SPHMPI_CACHE_DIR" "$NUMBA_CACHE_DIR"
+    if ((warm)); then
+        if ! log=$("${warmup_cmd[@]}" 2>&1); then
+            say "warning: the warm-up failed (the ranks compile instead, rank 0 first):"
+            printf '%s\n' "$log" | tail -n 20 >&2
+        fi
+        rm -rf "$WARM_DIR"
+    fi
+    # A stop file of ours left by a job killed before it could remove it would stop
+    # this run at once; a user's (any other content) is honoured.
+    if [[ -f $OUT/stop ]] && [[ $(head -n 1 "$OUT/stop") == "$STOP_MARK" ]]; then
+        rm -f "$OUT/stop"
+    fi
+    trap on_usr1 USR1
+    trap on_term TERM
+    "${run_cmd[@]}" &
+    run_pid=$!
+    # `wait` returns early when a trapped signal arrives: wait again until the run ends.
+    while :; do
+        wait "$run_pid"
+        status=$?
+        kill -0 "$run_pid" 2>/dev/null || break
+    done
+    trap - USR1 TERM
+    ((made_stop_file)) && rm -f "$OUT/stop"
+    ranks=$(card_field ranks)
+    if [[ -n $ranks && $ranks != "$NTASKS" ]]; then
+        say "warning: the run card says $ranks ranks, not $NTASKS: each task may have run" \
+            "alone (set SRUN_MPI=pmix or pmi2, or LAUNCHER=mpiexec)"
+    fi
+fi
+
+reason=$(card_field reason)
+steps=$(card_field steps)
+action=$(next_action "$status" "$reason" "$steps")
+say "exit status $status${reason:+ (stopped: $reason)}${steps:+ at step $steps}: $action"
+case $action in
+    done) exit 0 ;;
+    resubmit)
+        mapfile -d '' sub < <(resubmit_cmd "$steps")
+        show resubmit "${sub[@]}"
+        if [[ $DRY_RUN == 1 ]]; then
+            exit 0
+        fi
+        # sbatch sees this job's environment (--export=ALL) minus its SLURM_* values,
+        # which would leak into the next job (e.g. two memory settings make srun fail).
+        if job=$(for v in "${!SLURM_@}"; do [[ $v == SLURM_CONF ]] || unset "$v"; done
+                 "${sub[@]}"); then
+            say "submitted job $job to continue from the checkpoint"
+            exit 0
+        fi
+        say "resubmission failed: submit this script again to continue (RESTART=auto)"
+        exit 4 ;;
+    stopped)
+        say "stopped on request: not resubmitted; submit again to continue from the checkpoint"
+        exit 4 ;;
+    limit)
+        say "SPHMPI_MAX_RESUBMITS=$SPHMPI_MAX_RESUBMITS reached: not resubmitted"
+        exit 4 ;;
+    stalled)
+        say "no progress since the last job (step $steps): not resubmitted"
+        exit 4 ;;
+    *) exit "$status" ;;
+esac
