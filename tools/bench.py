@@ -40,11 +40,13 @@ SWEEPS = {"density": 2, "wall": 1, "forces": 1, "density_gradient": 2}  # calls 
 
 
 def fluid_dx(case, n):
-    """dx giving about n fluid particles and a whole number of them along every box edge."""
+    """dx giving about n fluid particles and whole numbers of spacings along every edge
+    of the fluid boxes and wall blocks."""
     scene, _ = load_scene(ROOT / "cases" / f"{case}.toml")
     boxes = scene.fluid.boxes
     volume = sum(math.prod(u - lo for lo, u in zip(b.lower, b.upper)) for b in boxes)
-    edges = [u - lo for b in boxes for lo, u in zip(b.lower, b.upper)]
+    blocks = list(boxes) + list(scene.wall.blocks if scene.wall else ())
+    edges = [u - lo for b in blocks for lo, u in zip(b.lower, b.upper)]
     short = min(edges)
     k = max(1, round(short / (volume / n) ** (1.0 / scene.dimension)))
     for step in range(200):   # the nearest k that divides every edge into whole cells
