@@ -101,7 +101,3 @@ class ParticleSet:
             out[len(index):] = 0
             self.arrays[name] = out
         self.n = len(index) + extra
-
-    def resize(self, n):
-        """Keep the first ``min(n, self.n)`` particles; new ones are zeroed."""
-        self.take(np.arange(min(n, self.n)), extra=max(n - self.n, 0))

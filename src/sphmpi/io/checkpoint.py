@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from .snapshot import publish, read_snapshot, temporary_name
+from .writers import piece_folders
 
 __all__ = ["checkpoint_path", "write", "latest", "KEEP"]
 
@@ -69,7 +70,7 @@ def write(writer, directory, step, sets, meta, extra_state, comm):
         for old in _listed(directory)[:-KEEP]:
             old.unlink(missing_ok=True)
             old.with_suffix(".state").unlink(missing_ok=True)
-            for pieces in old.parent.glob(f"{old.stem}.*.ranks"):
+            for pieces in piece_folders(old):
                 shutil.rmtree(pieces, ignore_errors=True)
     comm.barrier()
     return path

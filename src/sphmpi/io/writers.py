@@ -33,11 +33,18 @@ import zlib
 import h5py
 import numpy as np
 
+from ..parallel.collect import id_order
 from .snapshot import encode_meta, publish, temporary_name, write_meta, write_snapshot
 
-__all__ = ["WRITERS", "make_writer", "GatherWriter", "RankFilesWriter", "MpioWriter"]
+__all__ = ["WRITERS", "make_writer", "piece_folders", "GatherWriter", "RankFilesWriter",
+           "MpioWriter"]
 
 WRITERS = ("auto", "gather", "rank_files", "mpio")
+
+
+def piece_folders(path):
+    """Every folder of per-rank pieces written for snapshot ``path`` (any token)."""
+    return list(path.parent.glob(f"{path.stem}.*.ranks"))
 
 
 def h5py_has_mpi():
@@ -79,7 +86,7 @@ class GatherWriter:
         for set_name, fields in sets.items():
             columns = {f: self.comm.gatherv(np.ascontiguousarray(a)) for f, a in fields.items()}
             if self.comm.rank == 0:
-                order = np.argsort(columns["id"], kind="stable")
+                order = id_order(columns["id"])
                 gathered[set_name] = {f: a[order] for f, a in columns.items()}
         if self.comm.rank == 0:
             write_snapshot(path, gathered, meta=meta, compression=self.compression)
@@ -128,7 +135,7 @@ class RankFilesWriter:
             except BaseException:
                 tmp.unlink(missing_ok=True)
                 raise
-            for old in path.parent.glob(f"{path.stem}.*.ranks"):
+            for old in piece_folders(path):
                 if old != folder:
                     shutil.rmtree(old, ignore_errors=True)
         comm.barrier()

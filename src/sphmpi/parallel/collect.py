@@ -10,7 +10,7 @@ import numpy as np
 
 from .pack import Packing
 
-__all__ = ["collect"]
+__all__ = ["collect", "id_order"]
 
 
 def collect(comm, particles, index, fields):
@@ -22,7 +22,7 @@ def collect(comm, particles, index, fields):
     if rows is None:
         return None
     ids = np.ascontiguousarray(rows[:, 0]).view(np.int64)
-    order = _id_order(ids)
+    order = id_order(ids)
     out = {}
     for name, (start, width, dtype) in packing.columns.items():
         block = np.ascontiguousarray(rows[order, start:start + width])
@@ -31,7 +31,7 @@ def collect(comm, particles, index, fields):
     return out
 
 
-def _id_order(ids):
+def id_order(ids):
     """argsort of ids; a scatter when they are a dense range (as every set's are)."""
     n = len(ids)
     if n and int(ids.max()) - int(ids.min()) + 1 == n:

@@ -26,7 +26,7 @@ import numpy as np
 
 from ..cells import cell_edges
 
-__all__ = ["CellSpace", "make_space", "Decomposition", "decompose", "cut_by_cost",
+__all__ = ["CellSpace", "make_space", "Decomposition", "cut_by_cost",
            "cell_costs"]
 
 MARGIN = 2  # cells added beyond the particles on non-periodic axes
@@ -267,11 +267,6 @@ class Decomposition:
         fine[self.coarse[blocks] == 1] = -1   # interior: no entries
         index, dest, shift = _emit(fine, self.offset, self.count, self.dest, self.shift)
         return index, dest, shift
-
-
-def decompose(space, cuts, rank):
-    """The :class:`Decomposition` of ``rank`` for ``cuts``."""
-    return Decomposition(space, cuts, rank)
 
 
 @nb.njit(cache=True)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .decomposition import cell_costs, cut_by_cost, decompose, make_space
+from .decomposition import Decomposition, cell_costs, cut_by_cost, make_space
 from .halo import Halo
 from .pack import Packing
 
@@ -26,7 +26,7 @@ class Distribution:
     def __init__(self, comm, space, cuts):
         self.comm = comm
         self.space = space
-        self.decomposition = decompose(space, cuts, comm.rank)
+        self.decomposition = Decomposition(space, cuts, comm.rank)
         self.halo = None
         self.owned = None        # bool per stored particle, once a halo exists
         self.rebalances = 0
@@ -114,5 +114,5 @@ class Distribution:
         keys, costs = cell_costs(self.space, particles["x"][owned], weights[owned])
         everyone = self.comm.allgatherv(np.stack([keys, costs], axis=1))
         cuts = cut_by_cost(everyone[:, 0], everyone[:, 1], self.comm.size, self.space.nkeys)
-        self.decomposition = decompose(self.space, cuts, self.comm.rank)
+        self.decomposition = Decomposition(self.space, cuts, self.comm.rank)
         self.rebalances += 1
