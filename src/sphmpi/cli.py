@@ -60,6 +60,11 @@ def _plan(args):
 def _run(args, comm):
     from sphmpi.driver import run
 
+    if args.max_wall_time is not None and not args.max_wall_time > 0:
+        if comm.rank == 0:
+            print(f"sphmpi: --max-wall-time must be a positive number of seconds, "
+                  f"not {args.max_wall_time:g}", file=sys.stderr)
+        return EXIT_INVALID
     loaded = _load(args) if comm.rank == 0 else None
     # Every rank reads the scene; only rank 0 reports its problems.
     if comm.rank != 0:

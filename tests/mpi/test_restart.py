@@ -182,3 +182,13 @@ def test_kill_9_during_output_leaves_every_final_file_whole(tmp_path):
     # The run is far past step 1 by now: it restarts and stops at once, cleanly.
     assert done.returncode == 0, done.stderr[-3000:]
     assert "restarting from" in done.stderr
+
+
+def test_a_non_positive_wall_time_limit_is_refused_with_one_line(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "sphmpi", "run",
+                           str(ROOT / "cases" / "taylor_green_2d.toml"), "--out",
+                           str(tmp_path / "out"), "--max-wall-time", "0"],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert done.stderr.strip() == ("sphmpi: --max-wall-time must be a positive number of "
+                                   "seconds, not 0")
