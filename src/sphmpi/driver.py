@@ -34,7 +34,7 @@ from .parallel.comm import SerialComm
 from .parallel.balance import LoadBalancer
 from .parallel.distribution import Distribution
 from .plan import constant_values, make_plan
-from .solver import Solver, State
+from .solver import Solver, State, search_radius
 from .stop import EXIT_STOPPED, StopRequest
 
 REACH = 2  # search cells per kernel support (see sphmpi.cells)
@@ -123,11 +123,10 @@ class _Run:
 
     def _layers(self, particles):
         scene, plan, comm = self.scene, self.plan, self.comm
-        h = scene.kernel.h_over_dx * scene.dx
         with self.timers.phase("setup"):
             self.dist = Distribution.start(comm, particles, lower=scene.domain.lower,
                                            upper=scene.domain.upper, periodic=plan.periodic,
-                                           radius=plan.support * h, reach=REACH)
+                                           radius=search_radius(plan, scene), reach=REACH)
         with self.timers.phase("compile"):
             module = compile_plan(plan, threads=scene.parallel.threads)
         self.solver = Solver(plan, scene, module,
@@ -183,13 +182,15 @@ class _Run:
         # The saved rates are the uninterrupted run's: rebuild halo and cells only,
         # then cut by the saved interaction counts (nbrs), the decomposition's hint.
         with self.timers.phase("compile"):
-            self.solver.prepare(state)
+            self.solver.prepare(state, resume=True)
         self.balancer.rebalance(state)
 
     def write_snapshot(self, index):
         path = self.out_dir / "snapshots" / snapshot_name(index)
-        self.writer.write(path, _local_sets(self.dist, self.state.particles,
-                                            self.plan.output_fields), self._meta())
+        sets = _local_sets(self.dist, self.state.particles, self.plan.output_fields)
+        for fields in sets.values():   # a checkpoint keeps x as it is, a snapshot in the period
+            fields["x"] = self.solver.in_period(fields["x"])
+        self.writer.write(path, sets, self._meta())
         self.written = (self.state.step, path)
         return path
 

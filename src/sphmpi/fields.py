@@ -50,6 +50,7 @@ _TABLE = [
     Field("rho0", False, "float64", "kg/m^3", "density at the start of the step (predictor-corrector)"),
     Field("x0", True, "float64", "m", "position at the start of the step (predictor-corrector)"),
     Field("drho0", False, "float64", "kg/m^3/s", "density rate at the start of the step (leapfrog)"),
+    Field("x_build", True, "float64", "m", "position at the last neighbour-list build (Verlet skin)"),
 ]
 FIELDS = {f.name: f for f in _TABLE}
 

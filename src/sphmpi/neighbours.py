@@ -18,8 +18,10 @@ build test each candidate pair once: it scans only the j > i of each block and
 writes both rows.  A row holds every neighbour (:data:`ALL`) or only the fluid
 ones (:data:`FLUID`: a wall particle's extrapolation sums over fluid only, and
 wall layers are thick in 3-D), or is left empty (:data:`NONE`: halo copies).
-The list is valid until
-the positions change: the solver rebuilds it with the cells.  Memory: 4 bytes
+Built with a Verlet skin s (pairs within r + s), the list holds every pair
+within r until some particle has moved s / 2 from where it was built
+(Verlet 1967, Phys. Rev. 159, 98); its extra pairs add exact zeros, the
+kernels being zero past their support.  Memory: 4 bytes
 per stored pair and 4 per half pair of the build, both kept for the next build
 (about 190 B per particle in 2-D with 25 neighbours).
 
@@ -32,7 +34,7 @@ import numpy as np
 
 from .cells import point_coords
 
-__all__ = ["NeighbourList", "NONE", "ALL", "FLUID"]
+__all__ = ["NeighbourList", "NONE", "ALL", "FLUID", "largest_move"]
 
 #: Row kinds: no row, every neighbour, fluid neighbours (kind 0) only.
 NONE, ALL, FLUID = 0, 1, 2
@@ -135,6 +137,20 @@ def _fill(kind, rows, upper_start, upper, start, index):
             if _wants(rows, kind, j, i):
                 index[cursor[j]] = i
                 cursor[j] += 1
+
+
+@nb.njit(cache=True)
+def largest_move(idx, x, x_build):
+    """The largest squared distance between ``x`` and ``x_build`` over the particles
+    ``idx``: how far the particles moved since a list with a Verlet skin was built."""
+    worst = 0.0
+    for t in range(idx.shape[0]):
+        i = idx[t]
+        d2 = 0.0
+        for a in range(x.shape[1]):
+            d2 += (x[i, a] - x_build[i, a]) ** 2
+        worst = max(worst, d2)
+    return worst
 
 
 class NeighbourList:

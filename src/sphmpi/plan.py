@@ -64,6 +64,7 @@ class Plan:
     periodic: tuple[int, ...]
     scheme: str
     density_update: str       # kdk: "trapezoid" or "end"
+    skin: float               # Verlet skin of the neighbour list, a fraction of the support
     fixed_dt: bool
     left_out: tuple[tuple[str, tuple[str, ...]], ...]
 
@@ -76,6 +77,9 @@ class Plan:
                  f"(support {self.support:g} h), integrator {self.scheme}"
                  f"{' (density rate after the drift)' if self.density_update == 'end' else ''}, "
                  f"{'fixed' if self.fixed_dt else 'adaptive'} dt",
+                 "  neighbours:  " + (f"list of the pairs within {1 + self.skin:g} x support, "
+                                      f"rebuilt after a move of {self.skin / 2:g} x support"
+                                      if self.skin else "list rebuilt every step"),
                  f"  sets:        {', '.join(self.sets)}",
                  f"  terms:       {', '.join(self.terms)}",
                  f"  fields:      {', '.join(self.fields)}",
@@ -122,6 +126,8 @@ def make_plan(scene, terms):
         fields.update(f"{f}0" for f in evolved)
     elif "rho" in evolved and scene.integrator.density == "trapezoid":
         fields.add("drho0")
+    if scene.neighbours.skin:
+        fields.add("x_build")
 
     stages = []
     for slot, (targets, neighbours) in SLOT_TARGETS.items():
@@ -169,7 +175,7 @@ def make_plan(scene, terms):
                 fields=ordered_fields, stages=tuple(stages), evolved=tuple(evolved),
                 dt_bounds=bounds, output_fields=output, constants=tuple(constants),
                 periodic=tuple(sorted(scene.domain.periodic)), scheme=scene.integrator.scheme,
-                density_update=scene.integrator.density,
+                density_update=scene.integrator.density, skin=scene.neighbours.skin,
                 fixed_dt=scene.time.dt is not None, left_out=left_out)
 
 

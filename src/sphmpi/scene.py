@@ -120,6 +120,16 @@ class IntegratorOptions:
 
 
 @dataclass(frozen=True)
+class NeighbourOptions:
+    """Neighbour list."""
+
+    skin: float = option(
+        0.0, doc="Verlet skin, a fraction of the kernel support radius r: the list holds the "
+                 "pairs within (1 + skin) r and is rebuilt once a particle has moved "
+                 "skin r / 2 since the last build (0: rebuilt every step)", ge=0.0, le=1.0)
+
+
+@dataclass(frozen=True)
 class OutputOptions:
     """Snapshots."""
 
@@ -180,6 +190,7 @@ class Scene:
     kernel: KernelOptions = option(KernelOptions(), doc="smoothing kernel")
     wall: WallOptions | None = option(None, doc="wall particles")
     integrator: IntegratorOptions = option(IntegratorOptions(), doc="time integrator")
+    neighbours: NeighbourOptions = option(NeighbourOptions(), doc="neighbour list")
     output: OutputOptions = option(OutputOptions(), doc="snapshots")
     health: HealthOptions = option(HealthOptions(), doc="health monitor")
     parallel: ParallelOptions = option(ParallelOptions(), doc="ranks and threads")

@@ -2,9 +2,18 @@
 
 :class:`State` is where a run stands; :class:`Solver` evaluates the rates of the
 current positions (halo, cell sort and neighbour list first), the density stages
-alone, the periodic wrap and the time step.  Integrators drive it; it knows no time loop
-and no output.  The distribution it is given (:mod:`sphmpi.parallel`) owns the
-halo; the stages only ever see owned particles followed by halo copies.
+alone and the time step.  Integrators drive it; it knows no time loop and no
+output.  The distribution it is given (:mod:`sphmpi.parallel`) owns the halo;
+the stages only ever see owned particles followed by halo copies.
+
+A build wraps periodic positions, migrates, makes the halo, sorts the particles
+by cell and stores the neighbour list.  Without a Verlet skin it runs before
+every evaluation.  With a skin (``neighbours.skin``) it runs only once a
+particle has moved half the skin since the last build (a maximum over all ranks,
+so every rank count rebuilds at the same steps); in between, the halo's
+positions are refreshed.  The list is built from the field ``x_build``, the
+positions of the last build, which checkpoints keep: a restart rebuilds the very
+list of the uninterrupted run, whose pair order fixes the sums' rounding.
 
 Halo fields are kept valid lazily: the build sends the first sweep's inputs;
 before each later stage the fields it needs that an earlier stage (or the
@@ -28,7 +37,12 @@ from .parallel.distribution import Distribution
 from .scene import kinematic_viscosity
 from .timestep import bound, signal_and_force
 
-__all__ = ["State", "Solver"]
+__all__ = ["State", "Solver", "search_radius"]
+
+
+def search_radius(plan, scene):
+    """The neighbour list's (and the halo's) radius: the support plus the Verlet skin."""
+    return plan.support * scene.kernel.h_over_dx * scene.dx * (1.0 + plan.skin)
 
 
 @dataclass
@@ -71,12 +85,16 @@ class Solver:
         self.period = np.array([upper[a] - self.lower[a] if a in self.plan.periodic else 0.0
                                 for a in range(d)])
         self.h = self.scene.kernel.h_over_dx * self.scene.dx
-        self.radius = self.plan.support * self.h
+        self.radius = search_radius(self.plan, self.scene)
         self.upper = upper
+        # Rebuild once a particle moved half the skin (squared: the test's threshold).
+        self.allowed_move2 = (0.5 * self.plan.skin * self.plan.support * self.h) ** 2
+        self.positions = "x_build" if self.plan.skin else "x"    # what a build sorts by
+        self.builds = 0
         sweeps = [s for s in self.plan.stages if s.neighbours]
         first = sweeps[0].halo_fields if sweeps else ()
         self.build_fields = tuple(f for f in self.plan.fields
-                                  if f in {"id", "kind", "x", *first})
+                                  if f in {"id", "kind", "x", self.positions, *first})
         # Neighbour-list rows per target set: every neighbour, or fluid ones only.
         self.row_kind = {}
         for s in sweeps:
@@ -87,7 +105,8 @@ class Solver:
                            | ({"v_adv"} & set(self.plan.fields)))
 
     def rates(self, state, after_density=None):
-        """Sort into cells (reordering the particles) and run every stage.
+        """Build or refresh the neighbour list (a build reorders the particles) and
+        run every stage.
 
         ``after_density`` runs between the density stage and the equation of
         state (the leapfrog advances an evolved density there).  Positions are
@@ -101,34 +120,75 @@ class Solver:
                 after_density()
                 self.fresh -= self.integrated
 
-    def prepare(self, state):
-        """Halo and cell list of the current positions, without running a stage (what
-        a restart needs: the rates it saved are those of the uninterrupted run)."""
+    def prepare(self, state, resume=False):
+        """Halo and neighbour list of the current positions, without running a stage
+        (what a restart needs, with ``resume``: its list is built from the saved
+        ``x_build``, and the rates it saved are those of the uninterrupted run)."""
         p = state.particles
         if self.guard is not None and state.fluid is not None:
             self.guard(state)
+        if not resume and self._list_stands(state):
+            with self.timers.phase("halo"):
+                self.fresh -= self.integrated | {"x"}
+                self.distribution.halo.refresh(p, ["x"])
+                self.fresh.add("x")
+            return
+        if not resume and state.fluid is not None:
+            self._wrap(state)
+        if self.plan.skin and not resume:
+            p["x_build"][:] = p["x"]
         if self.distribution is None:
             self.distribution = Distribution.start(
                 SerialComm(), p, lower=self.lower, upper=self.upper, periodic=self.plan.periodic,
                 radius=self.radius, reach=self.reach)
         dist = self.distribution
         with self.timers.phase("halo"):
-            dist.prepare(p, self.build_fields)
+            dist.prepare(p, self.build_fields, positions=self.positions)
             self.fresh = set(self.build_fields)
         with self.timers.phase("neighbour_search"):
-            space = dist.space
-            self.grid = aligned_grid(p["x"], space.origin, space.edge, self.reach)
-            self.cells = build_cells(p["x"], self.grid, p["id"])
+            space, x = dist.space, p[self.positions]
+            self.grid = aligned_grid(x, space.origin, space.edge, self.reach)
+            self.cells = build_cells(x, self.grid, p["id"])
             p.permute(self.cells.order)
             dist.reorder(self.cells.order)
             fluid, owned = p["kind"] == FLUID, dist.owned
             rows = np.full(len(owned), neighbours.NONE, dtype=np.int8)
             rows[fluid & owned] = self.row_kind.get("fluid", neighbours.NONE)
             rows[~fluid & owned] = self.row_kind.get("wall", neighbours.NONE)
-            self.pairs.build(p["x"], p["kind"], self.cells, self.radius, rows)
+            self.pairs.build(p[self.positions], p["kind"], self.cells, self.radius, rows)
             state.fluid = np.flatnonzero(fluid & owned)
             state.wall = np.flatnonzero(~fluid & owned)
             state.halo_fluid = np.flatnonzero(fluid & ~owned)
+        self.builds += 1
+
+    def _list_stands(self, state):
+        """Whether the list of the last build still holds every pair within the support:
+        no particle on any rank has moved half the skin since."""
+        if not self.plan.skin or not self.builds:
+            return False
+        p = state.particles
+        moved2 = neighbours.largest_move(state.fluid, p["x"], p["x_build"])
+        return self.distribution.comm.max_array([moved2])[0] <= self.allowed_move2
+
+    def _wrap(self, state):
+        """Periodic positions back into the period (with the step's saved positions)."""
+        if self.plan.periodic:
+            p = state.particles
+            wrap_positions(state.fluid, p["x"], self.lower, self.period,
+                           p["x0"] if "x0" in p else None)
+
+    def in_period(self, x):
+        """``x`` with the positions past a periodic end (possible between the builds of a
+        list with a Verlet skin) brought back into the period; a copy if any moved."""
+        period = self.period
+        if not self.plan.periodic:
+            return x
+        s = x - self.lower
+        outside = (period > 0) & ((s < 0) | (s >= period))
+        if not outside.any():
+            return x
+        inside = self.lower + np.mod(s, np.where(period > 0, period, 1.0))
+        return np.where(outside, np.where(inside >= self.lower + period, self.lower, inside), x)
 
     def density_rate(self, state):
         """The density stages alone, on the current cell list and particle order.
@@ -159,10 +219,6 @@ class Solver:
                 fn(targets, p["x"], self.pairs.start, self.pairs.index, self.h,
                    self.constants, *arrays)
                 self.fresh.difference_update(stage.produces)
-
-    def wrap(self, state):
-        if self.plan.periodic:
-            wrap_positions(state.fluid, state.particles["x"], self.lower, self.period)
 
     def time_step(self, state, terms):
         if self.scene.time.dt is not None:

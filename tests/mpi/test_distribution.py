@@ -57,6 +57,12 @@ CASES = {  # id: (case, overrides that keep it small, steps)
                          "parallel.rebalance_interval=5", "parallel.rebalance_threshold=1.0"],
         50),
     "taylor_green_2d": ("taylor_green_2d", ["dx=0.05"], 60),
+    # A Verlet-skin list, rebuilt every few steps: the same steps on every rank count.
+    "taylor_green_2d_skin": ("taylor_green_2d", ["dx=0.05", "neighbours.skin=0.05"], 60),
+    "dam_break_2d_rebalanced_pc_skin": (
+        "dam_break_2d", ["dx=0.0073", "integrator.scheme=pc", "neighbours.skin=0.01",
+                         "parallel.rebalance_interval=5", "parallel.rebalance_threshold=1.0"],
+        50),
     "dam_break_3d": ("dam_break_3d", ["dx=0.0243333333333333"], 50),
 }
 

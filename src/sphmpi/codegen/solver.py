@@ -83,7 +83,7 @@ def {stage.slot}(targets, {args}):
         body.append("vshear_j{d} = v_hat[j, {d}] if kind_j == 1 else v_j{d}" if has_walls
                     else "vshear_j{d} = v_j{d}")
     if stage.slot == "forces":
-        body.append("nb += 1")
+        body.append("nb += q < SUPPORT")   # a Verlet skin's extra pairs do not count
     body.append(pair_text)
     final = [textwrap.dedent(s.final) for s in snippets]
     final.append(_accumulators(stage.writes, "{name}[i{index}] = acc_{name}{comp}"))

@@ -1,9 +1,9 @@
 """Time integrators over a Plan's evolved fields: ``kdk`` and ``pc``.
 
 An integrator advances the fluid particles by one step through a solver's
-``rates(state, after_density=None)`` (cell list and every stage),
-``density_rate(state)`` (the density stage alone, on the current cell list) and
-``wrap(state)``; it never sees physics or MPI.
+``rates(state, after_density=None)`` (neighbour list and every stage) and
+``density_rate(state)`` (the density stage alone, on the current list); it never
+sees physics, MPI or the periodic wrap (the solver's list build does it).
 """
 from __future__ import annotations
 

@@ -41,7 +41,6 @@ def step(state, solver, dt, trapezoid=True):
     axpy(idx, p["x"], 1.0, drift, dt)
     if "dv_xsph" in p:
         axpy(idx, p["x"], 1.0, p["dv_xsph"], dt)
-    solver.wrap(state)
 
     def advance_density():
         i = state.fluid

@@ -37,7 +37,6 @@ def step(state, solver, dt):
     if "v_adv" in p:  # the transport velocity the evaluation sees
         copy(idx, p["v_adv"], p["v"])
         axpy(idx, p["v_adv"], 1.0, p["a_bg"], 0.5 * dt)
-    solver.wrap(state)
     solver.rates(state)
     idx = state.fluid
     # corrector: y^{n+1/2} = y^n + dt/2 rate^{n+1/2}; x with the corrected v
@@ -48,4 +47,3 @@ def step(state, solver, dt):
     # y^{n+1} = 2 y^{n+1/2} - y^n
     for field in ["x"] + [f for f, _ in evolved]:
         axpy(idx, p[field], 2.0, p[field + "0"], -1.0)
-    solver.wrap(state)

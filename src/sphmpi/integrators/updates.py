@@ -26,8 +26,9 @@ def copy(idx, dst, src):
 
 
 @nb.njit(cache=True)
-def wrap(idx, x, lower, period):
-    """Bring positions back into the period on axes with period > 0."""
+def wrap(idx, x, lower, period, follower):
+    """Bring positions back into the period on axes with period > 0; ``follower``
+    (positions saved earlier in the step, or None) moves by the same amount."""
     for t in range(idx.shape[0]):
         i = idx[t]
         for d in range(x.shape[1]):
@@ -37,4 +38,7 @@ def wrap(idx, x, lower, period):
                     s = s % period[d]
                     if s >= period[d]:  # rounding of a tiny negative s
                         s = 0.0
+                    old = x[i, d]
                     x[i, d] = lower[d] + s
+                    if follower is not None:
+                        follower[i, d] += x[i, d] - old

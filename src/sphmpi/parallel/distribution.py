@@ -53,8 +53,9 @@ class Distribution:
             return np.arange(particles.n)
         return np.flatnonzero(self.owned)
 
-    def prepare(self, particles, fields):
-        """Drop the halo, migrate, and build a new halo sending ``fields``.
+    def prepare(self, particles, fields, positions="x"):
+        """Drop the halo, migrate, and build a new halo sending ``fields``; owners and
+        halo follow the field ``positions`` (a Verlet-skin list's build positions).
 
         Afterwards the owned particles come first, the halo after them.  The
         particle arrays are copied once: kept particles, arrivals and halo go
@@ -68,13 +69,13 @@ class Distribution:
                 particles.take(owned)
             self.owned = np.ones(particles.n, dtype=bool)
             return self.halo
-        coords = self.space.coords(particles["x"][owned])
+        coords = self.space.coords(particles[positions][owned])
         if self.comm.size > 1:
             owners = self.decomposition.owners(self.space.keys_of(coords))
             leaving = owners != self.comm.rank
             stay, arrivals = owned[~leaving], self._migrants(particles, owned, owners, leaving)
             coords = np.concatenate((coords[~leaving], self.space.coords(
-                self._packing(particles).column(arrivals, "x"))))
+                self._packing(particles).column(arrivals, positions))))
         else:
             stay, arrivals = owned, None
         halo = Halo(self.comm, self.decomposition, coords)

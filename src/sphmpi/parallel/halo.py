@@ -9,13 +9,14 @@ positions, so later refreshes pack and unpack by index without searching.
 
 Only the fields asked for are sent: at the build the positions, ids, kinds and
 the first stage's inputs, later only the fields a stage needs and an earlier
-one changed (see :class:`sphmpi.solver.Solver`).
+one changed (see :class:`sphmpi.solver.Solver`), the positions among them
+while a list with a Verlet skin outlives the step that built it.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from .pack import Packing
+from .pack import POSITIONS, Packing
 
 __all__ = ["Halo"]
 
@@ -47,16 +48,25 @@ class Halo:
         self.n_owned = n_owned
         self.recv_index = np.arange(self.n_owned, self.n_owned + int(self.recv_counts.sum()))
         self._packings = {}
+        self._shift = None
 
     @property
     def n_halo(self):
         return len(self.recv_index)
 
     def fill(self, particles, fields):
-        """Send ``fields`` (``x`` among them, shifted for images) and store what arrives
-        in the halo slots after the owned particles."""
-        shift = self.decomposition.shift_vectors()[self.send_shift]
+        """Send ``fields`` (positions shifted for images) and store what arrives in the
+        halo slots after the owned particles; also what :meth:`refresh` does later."""
+        if not fields:
+            return
+        shift = None
+        if any(f in POSITIONS for f in fields):
+            if self._shift is None:
+                self._shift = self.decomposition.shift_vectors()[self.send_shift]
+            shift = self._shift
         self._send(particles, fields, shift)
+
+    refresh = fill
 
     def _send(self, particles, fields, shift=None):
         if not (self.send_to or self.recv_from):   # point to point only: nothing to wait for
@@ -82,10 +92,3 @@ class Halo:
         self.send_index = where[self.send_index]
         self.recv_index = where[self.recv_index]
 
-    def refresh(self, particles, fields):
-        """Send the current ``fields`` of the owned particles again (never ``x``: it
-        does not change while one cell list stands)."""
-        if "x" in fields:
-            raise ValueError("positions are sent when the halo is built, never refreshed")
-        if fields:
-            self._send(particles, fields)

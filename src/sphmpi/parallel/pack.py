@@ -9,7 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["Packing"]
+__all__ = ["Packing", "POSITIONS"]
+
+#: Fields that hold positions: a periodic image's copy is shifted by whole periods.
+POSITIONS = ("x", "x_build")
 
 
 class Packing:
@@ -27,11 +30,11 @@ class Packing:
         self.width = start
 
     def pack(self, particles, index, shift=None):
-        """Rows of the particles ``index``; ``shift`` (n, dim) is added to ``x``."""
+        """Rows of the particles ``index``; ``shift`` (n, dim) is added to the positions."""
         rows = np.empty((len(index), self.width))
         for name, (start, width, dtype) in self.columns.items():
             values = particles[name][index]
-            if name == "x" and shift is not None:
+            if name in POSITIONS and shift is not None:
                 values = values + shift
             rows[:, start:start + width] = _as_float(values).reshape(len(index), width)
         return rows
