@@ -1,7 +1,7 @@
 """Single-rank performance of the WCSPH solver from 1e4 to 1e6 particles.
 
     python tools/bench.py --out results/bench [--sizes 1e4 1e5 1e6] [--steps 20] [--repeat 3]
-                          [--set KEY=VALUE ...]
+                          [--scenes ...] [--set KEY=VALUE ...]
 
 For the 2-D dam break and the 3-D dam break, at each particle count (set by dx),
 runs ``sphmpi run`` for ``--steps`` steps in a subprocess, ``--repeat`` times,
@@ -9,7 +9,15 @@ and keeps the median loop.  From the run card: ns per fluid particle-step (and
 particle-steps per second), the mean neighbour count, the time per particle of
 the cell sort and neighbour-list build (``neighbour_search``), each sweep's pair evaluations per second
 (fluid particles x mean neighbours x calls / stage time) and the peak resident
-memory per particle.  Once per
+memory per particle.  A short run from rest never rebuilds a list with a Verlet
+skin (the default): ``--set fluid.initial=uniform --set "fluid.velocity=[3.4, 0]"``
+(one scene at a time) starts the fluid at the dam break's front speed,
+2 sqrt(g H), so the list is rebuilt at that flow's cadence (``builds_in_loop``).
+``neighbour_search_ns_per_particle`` is per build, the first one (which also
+loads the compiled code) included.  ``--versus KEY=VALUE`` adds a variant whose
+runs alternate with the base runs, and reports the median ratio of their loop
+times: on a machine whose speed drifts between runs, the ratio is the figure
+to trust.  Once per
 scene, at the smallest size: the cold start (empty compile caches) and the
 cached start (second run), each the wall time to the first step.  Writes
 ``bench.json``, ``bench.csv`` and, with matplotlib, ``bench.png`` (ns per
@@ -78,23 +86,42 @@ def run(case, dx, steps, out, env=None, overrides=()):
     return json.loads((out / "run.json").read_text()), wall, peak
 
 
-def measure(case, n, steps, repeat, work, overrides=()):
+def measure(case, n, steps, repeat, work, variants):
+    """One row per variant (a list of overrides each), their runs alternating so that
+    a drift of the machine's speed hits every variant alike; a variant's row after
+    the first also holds the median over the repeats of its loop time over the
+    first variant's (``versus_ratio``)."""
     dx = fluid_dx(case, n)
-    results = [run(case, dx, steps, work / f"{case}-{n}-{k}", overrides=overrides)
-               for k in range(repeat)]
+    results = [[] for _ in variants]
+    for k in range(repeat):
+        for v, overrides in enumerate(variants):
+            results[v].append(run(case, dx, steps, work / f"{case}-{n}-{v}-{k}",
+                                  overrides=overrides))
+    rows = [row_of(case, dx, r) for r in results]
+    for row, r in zip(rows[1:], results[1:]):
+        row["versus_ratio"] = float(np.median([a[0]["loop_time_s"] / b[0]["loop_time_s"]
+                                               for a, b in zip(r, results[0])]))
+    return rows
+
+
+def row_of(case, dx, results):
+    """The figures of the median run of ``results`` (card, wall, peak RSS per run)."""
     card, wall, peak = sorted(results, key=lambda r: r[0]["loop_time_s"])[len(results) // 2]
     fluid = card["n_particles"]["fluid"]
     total = sum(card["n_particles"].values())
     phases = {k: v["max"] for k, v in card["phases"].items()}
     loop, taken = card["loop_time_s"], card["steps_this_run"]
     neighbours = card["mean_neighbours"]
+    calls = card["phase_calls"]
+    builds = calls["neighbour_search"]                   # the first evaluation's included
+    per_build = phases["neighbour_search"] / builds
     row = {"case": case, "dx": dx, "fluid": fluid, "particles": total, "steps": taken,
            "loop_s": loop, "ns_per_particle_step": 1e9 * loop / (fluid * taken),
            "particle_steps_per_s": fluid * taken / loop, "mean_neighbours": neighbours,
-           "neighbour_search_ns_per_particle": 1e9 * phases.get("neighbour_search", 0.0) /
-           (total * (taken + 1)), "peak_rss_bytes": peak, "peak_bytes_per_particle": peak / total,
+           "builds_in_loop": builds - 1,
+           "neighbour_search_ns_per_particle": 1e9 * per_build / total,
+           "peak_rss_bytes": peak, "peak_bytes_per_particle": peak / total,
            "loop_times_s": [r[0]["loop_time_s"] for r in results]}
-    calls = card["phase_calls"]
     for sweep in SWEEPS:
         if sweep in phases and phases[sweep] > 0:
             targets = total - fluid if sweep == "wall" else fluid
@@ -126,7 +153,12 @@ def main(argv=None):
     parser.add_argument("--set", dest="overrides", action="append", default=[],
                         metavar="KEY=VALUE", help="scene override for every run, e.g. "
                         "integrator.density=end (repeatable)")
+    parser.add_argument("--versus", action="append", default=[], metavar="KEY=VALUE",
+                        help="also run with this override (repeatable: one variant), "
+                        "alternating with the base runs, and report the loop-time ratio")
     args = parser.parse_args(argv)
+    variants = [args.overrides] + [args.overrides + [v] for v in args.versus]
+    labels = ["base"] + args.versus
     args.out.mkdir(parents=True, exist_ok=True)
     rows, start_times = [], {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -136,32 +168,40 @@ def main(argv=None):
             start_times[case] = {"cold_s": cold, "cached_s": cached}
             print(f"{case}: cold start {cold:.1f} s, cached start {cached:.2f} s", flush=True)
             for n in args.sizes:
-                row = measure(case, int(n), args.steps, args.repeat, work, args.overrides)
-                rows.append(row)
-                print(f"{case}: {row['fluid']:>9} fluid  {row['ns_per_particle_step']:7.0f} "
-                      f"ns/particle-step  {row['mean_neighbours']:5.1f} neighbours  "
-                      f"search {row['neighbour_search_ns_per_particle']:5.1f} ns/particle  "
-                      f"peak {row['peak_bytes_per_particle']:6.0f} B/particle", flush=True)
+                for label, row in zip(labels, measure(case, int(n), args.steps, args.repeat,
+                                                      work, variants)):
+                    row["variant"] = label
+                    rows.append(row)
+                    ratio = f"  x{row['versus_ratio']:.3f} base" if "versus_ratio" in row else ""
+                    print(f"{case} [{label}]: {row['fluid']:>9} fluid  "
+                          f"{row['ns_per_particle_step']:7.0f} "
+                          f"ns/particle-step{ratio}  {row['mean_neighbours']:5.1f} neighbours  "
+                          f"{row['builds_in_loop']} builds  search "
+                          f"{row['neighbour_search_ns_per_particle']:5.1f} ns/particle/build  "
+                          f"peak {row['peak_bytes_per_particle']:6.0f} B/particle", flush=True)
     slopes = {}
-    for case in args.scenes:
-        mine = [r for r in rows if r["case"] == case]
+    series = [(case, label) for case in args.scenes for label in labels]
+    for case, label in series:
+        mine = [r for r in rows if r["case"] == case and r["variant"] == label]
         if len(mine) > 1:
+            name = case if label == "base" else f"{case} [{label}]"
             n = np.log([r["fluid"] for r in mine])
             cost = np.log([r["loop_s"] / r["steps"] for r in mine])
-            slopes[case] = float(np.polyfit(n, cost, 1)[0])
-            print(f"{case}: cost per step ~ N^{slopes[case]:.3f}")
+            slopes[name] = float(np.polyfit(n, cost, 1)[0])
+            print(f"{name}: cost per step ~ N^{slopes[name]:.3f}")
     (args.out / "bench.json").write_text(json.dumps(
         {"rows": rows, "starts": start_times, "slopes": slopes}, indent=2))
-    write_csv(args.out / "bench.csv", rows, [k for k in rows[0] if k != "loop_times_s"])
+    columns = dict.fromkeys(k for r in rows for k in r if k != "loop_times_s")
+    write_csv(args.out / "bench.csv", rows, list(columns))
     plt = pyplot()
     if plt is None:
         return
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
-    for case in args.scenes:
-        mine = [r for r in rows if r["case"] == case]
-        label = f"{case}" + (f" (slope {slopes[case]:.2f})" if case in slopes else "")
+    for case, label in series:
+        mine = [r for r in rows if r["case"] == case and r["variant"] == label]
+        name = case if label == "base" else f"{case} [{label}]"
         ax.loglog([r["fluid"] for r in mine], [r["ns_per_particle_step"] for r in mine], "o-",
-                  label=label)
+                  label=name + (f" (slope {slopes[name]:.2f})" if name in slopes else ""))
     ax.set_xlabel("fluid particles")
     ax.set_ylabel("ns per particle-step (1 rank, 1 thread)")
     ax.grid(alpha=0.3, which="both")

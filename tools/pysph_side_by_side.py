@@ -2,6 +2,7 @@
 
     python tools/pysph_side_by_side.py [--venv PATH] [--sizes small large] [--steps N]
                                        [--repeat R] [--cases dam_break_2d cube] [--out DIR]
+                                       [--set KEY=VALUE ...]
 
 PySPH (``--pysph-version``, default 1.0b2, from PyPI) is installed once into its own
 virtual environment (``--venv``, default ~/.cache/sphmpi/venv-pysph) with the build
@@ -293,6 +294,7 @@ def run_sphmpi(case_file, overrides, steps, work):
     return {"counts": card["n_particles"], "steps": card["steps_this_run"],
             "loop_time_s": card["loop_time_s"], "mean_neighbours": card["mean_neighbours"],
             "process_wall_s": wall, "compile_s": card["phases"].get("compile", {}).get("max"),
+            "list_builds": card["phase_calls"]["neighbour_search"],
             "kernel": card["kernel"], "integrator": card["integrator"], "command": cmd}
 
 
@@ -404,7 +406,7 @@ def measure(case, size, args, python, driver, work):
     # t_end well past the steps; both codes stop at --max-steps.
     t_end = (steps + 10) * s["dt"] * 2
     pysph_opts = s["pysph_options"] + ["--tf", repr(t_end)]
-    sph_over = s["sphmpi_overrides"] + [f"time.t_end={t_end!r}"]
+    sph_over = s["sphmpi_overrides"] + [f"time.t_end={t_end!r}"] + args.overrides
     tag = f"{case}-{size}"
     print(f"{tag}: dx = {s['dx']:.6g}, h = {s['h']:.6g}, dt = {s['dt']:.6g}, {steps} steps, "
           f"{expected_total:,} particles expected", flush=True)
@@ -492,6 +494,9 @@ def main(argv=None):
                         help="steps per run, the same in both codes "
                              "(default: by size, see auto_steps)")
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="KEY=VALUE", help="sphmpi scene override, e.g. "
+                        "neighbours.skin=0 (a list rebuilt every step, as PySPH's)")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "pysph_side_by_side")
     parser.add_argument("--pysph-as-shipped", action="store_true",
                         help="keep the dam-break example's h and m of dx = 0.03 at any --dx")

@@ -32,8 +32,6 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .cells import point_coords
-
 __all__ = ["NeighbourList", "NONE", "ALL", "FLUID", "largest_move"]
 
 #: Row kinds: no row, every neighbour, fluid neighbours (kind 0) only.

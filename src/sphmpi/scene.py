@@ -124,7 +124,7 @@ class NeighbourOptions:
     """Neighbour list."""
 
     skin: float = option(
-        0.0, doc="Verlet skin, a fraction of the kernel support radius r: the list holds the "
+        0.1, doc="Verlet skin, a fraction of the kernel support radius r: the list holds the "
                  "pairs within (1 + skin) r and is rebuilt once a particle has moved "
                  "skin r / 2 since the last build (0: rebuilt every step)", ge=0.0, le=1.0)
 

@@ -52,6 +52,7 @@ def run_case(tmp_path, case, ranks, overrides, steps):
 
 CASES = {  # id: (case, overrides that keep it small, steps)
     "dam_break_2d": ("dam_break_2d", ["dx=0.0073"], 60),
+    "dam_break_2d_no_skin": ("dam_break_2d", ["dx=0.0073", "neighbours.skin=0"], 60),
     "dam_break_2d_rebalanced_pc_xsph": (
         "dam_break_2d", ["dx=0.0073", "integrator.scheme=pc", "physics.transport.xsph.eps=0.5",
                          "parallel.rebalance_interval=5", "parallel.rebalance_threshold=1.0"],
@@ -104,8 +105,10 @@ c0 = 10.0
 [physics.pressure.symmetric]
 [time]
 t_end = 0.01
+[neighbours]
+skin = 0.0
 """)
-    # A period of 1 holds 7 cells of edge 2.6 h / 2 = 0.13.
+    # A period of 1 holds 7 cells of edge 2.6 h / 2 = 0.13 (no skin widens them).
     done = mpirun(8, ["-m", "sphmpi", "run", scene, "--out", tmp_path / "out", "--quiet"])
     assert done.returncode == 2, done.stderr
     assert "8 ranks for a grid of 7 cells: use at most 7 ranks" in done.stderr

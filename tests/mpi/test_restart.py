@@ -24,9 +24,10 @@ from polling import wait_for
 
 ROOT = Path(__file__).resolve().parents[2]
 STATE = '["x", "v", "rho", "p", "m", "a"]'
-# Taylor-Green with a Verlet-skin list that outlives the checkpoint: the restart
-# rebuilds it from the saved build positions.
-SMALL = {"dam_break_2d": ["dx=0.0073"], "taylor_green_2d": ["dx=0.05", "neighbours.skin=0.05"]}
+# Taylor-Green with a Verlet-skin list that outlives the checkpoint (the restart
+# rebuilds it from the saved build positions); the dam break without a skin.
+SMALL = {"dam_break_2d": ["dx=0.0073", "neighbours.skin=0"],
+         "taylor_green_2d": ["dx=0.05", "neighbours.skin=0.05"]}
 
 
 def command(ranks, case, out, *extra):

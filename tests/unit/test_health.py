@@ -254,9 +254,10 @@ def test_nan_survives_the_fastmath_stages_and_the_monitor_catches_it(cache_dir, 
     assert math.isnan(p["p"][k]) and math.isnan(p["cs"][k])
     r = np.linalg.norm(p["x"][fluid] - p["x"][k], axis=1)
     radius = plan.support * scene.kernel.h_over_dx * scene.dx
+    listed = radius * (1 + plan.skin)   # a skin's pairs add 0 * NaN = NaN too
     bad_a = np.isnan(p["a"][fluid]).any(axis=1)
     bad_drho = np.isnan(p["drho"][fluid])
-    near, far = r < 0.99 * radius, r > 1.01 * radius
+    near, far = r < 0.99 * radius, r > 1.01 * listed
     assert near.sum() > 10
     assert bad_a[near].all() and not bad_a[far].any()
     assert bad_drho[near].all() and not bad_drho[far].any()

@@ -37,3 +37,30 @@ def test_interpolation_benchmark_reports_throughput(tmp_path):
     for r in results:
         assert 20.0 < r["neighbours_mean"] < 22.0  # pi (2.6)^2 ~ 21.2 on the lattice
         assert r["field_gradient_pairs_per_s"] > 0 and r["peak_bytes_per_particle"] > 0
+
+
+def test_solver_benchmark_reports_every_figure_of_a_row(tmp_path):
+    """Two tiny dam breaks, started moving so that the skin's list is rebuilt in the
+    loop; the figures are the tool's, not timed here."""
+    run_tool(ROOT / "tools" / "bench.py", "--sizes", "1500", "3000", "--steps", "12",
+             "--repeat", "1", "--scenes", "dam_break_2d", "--set", "fluid.initial=uniform",
+             "--set", "fluid.velocity=[3.4, 0.0]", "--versus", "neighbours.skin=0",
+             "--out", tmp_path)
+    result = json.loads((tmp_path / "bench.json").read_text())
+    rows = result["rows"]
+    assert [(r["case"], r["variant"]) for r in rows] == \
+        [("dam_break_2d", "base"), ("dam_break_2d", "neighbours.skin=0")] * 2
+    assert rows[0]["fluid"] < rows[2]["fluid"] and rows[0]["fluid"] == rows[1]["fluid"]
+    assert rows[1]["versus_ratio"] > 0 and "versus_ratio" not in rows[0]
+    for r in rows:
+        rebuilt_every_step = r["variant"] == "neighbours.skin=0"
+        assert r["steps"] == 12
+        assert (r["builds_in_loop"] == 12) if rebuilt_every_step else (1 <= r["builds_in_loop"] < 12)
+        assert 20 < r["mean_neighbours"] < 32
+        for key in ("ns_per_particle_step", "neighbour_search_ns_per_particle", "peak_bytes_per_particle",
+                    "density_pairs_per_s", "forces_pairs_per_s"):
+            assert r[key] > 0, key
+    assert set(result["slopes"]) == {"dam_break_2d", "dam_break_2d [neighbours.skin=0]"}
+    assert result["starts"]["dam_break_2d"]["cold_s"] > 0
+    with open(tmp_path / "bench.csv") as fh:
+        assert len(list(csv.DictReader(fh))) == 4

@@ -91,4 +91,3 @@ class Halo:
         where[order] = np.arange(len(order))
         self.send_index = where[self.send_index]
         self.recv_index = where[self.recv_index]
-
