@@ -73,29 +73,32 @@ def threshold(ranks, p, target=0.8):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--compute-ns", type=float, default=792.0,
+    parser.add_argument("--compute-ns", type=float, default=751.0,
                         help="ns per particle-step on one rank (tools/scaling.py, 2-D dam break)")
     parser.add_argument("--fixed-us", type=float, default=1000.0,
                         help="fixed cost of one step of the Python loop, us (measured: 2.5 ms "
                              "per step for 1,538 particles, of which ~1.5 ms compute)")
-    parser.add_argument("--overhead-ns", type=float, default=195.0,
+    parser.add_argument("--overhead-ns", type=float, default=160.0,
                         help="distribution cost per owned particle-step, ns (measured: 2 ranks "
-                             "took 102 ms per step against an ideal 81 ms at 108,000 per rank, "
-                             "load imbalance included)")
+                             "took 93 ms per step against an ideal 77 ms at 102,000 fluid "
+                             "particles per rank, load imbalance included)")
     parser.add_argument("--dim", type=int, default=2)
     parser.add_argument("--support", type=float, default=3.0,
                         help="kernel support in particle spacings (quintic, h = dx: 3)")
-    parser.add_argument("--halo-bytes", type=float, default=112.0,
-                        help="bytes per halo particle per step: build (id, kind, x, v, m, rho) "
-                             "and refreshes (rho; cs, m, p, rho; v, rho), 8 bytes each")
+    parser.add_argument("--halo-bytes", type=float, default=128.0,
+                        help="bytes per halo particle per step: the refreshes (x, v, rho; "
+                             "rho; cs, m, p, rho; v, rho), 8 bytes each, plus the build's "
+                             "(id, kind, x, x_build, v, m, rho) every ~7 steps")
     parser.add_argument("--copy-ns", type=float, default=60.0,
                         help="ns to pack and unpack one halo particle's rows")
     parser.add_argument("--bandwidth", type=float, default=10e9, help="bytes/s per rank")
     parser.add_argument("--latency", type=float, default=2e-6, help="seconds per message")
-    parser.add_argument("--rounds", type=int, default=5,
-                        help="point-to-point rounds per step: migration, build, 3 refreshes")
+    parser.add_argument("--rounds", type=int, default=4,
+                        help="point-to-point rounds per step: 3 refreshes, and the build's "
+                             "migration and halo every ~7 steps (a Verlet-skin list)")
     parser.add_argument("--reductions", type=int, default=5,
-                        help="reductions per step: dt, 2 health checks, stop, migration counts")
+                        help="reductions per step: dt, 2 health checks, stop, the list's "
+                             "displacement test")
     parser.add_argument("--alltoalls", type=int, default=1)
     p = parser.parse_args(argv)
 
@@ -120,7 +123,7 @@ def main(argv=None):
     local = argparse.Namespace(**{**vars(p), "bandwidth": 5e9, "latency": 1e-6})
     n = 216_338
     print(f"\nthis machine, {n} particles, 1 -> 2 ranks: predicted "
-          f"{100 * strong(n, 2, 1, local):.1f} % (measured 79.5 %, tools/scaling.py)")
+          f"{100 * strong(n, 2, 1, local):.1f} % (measured 82.4 %, tools/scaling.py)")
 
 
 if __name__ == "__main__":

@@ -456,6 +456,7 @@ def measure(case, size, args, python, driver, work):
         else:
             row[code]["integrator"] = results[0]["integrator"]
             row[code]["command"] = results[0]["command"]
+            row[code]["list_builds"] = [res["list_builds"] for res in results]
     row["ratio"] = row["pysph"]["ns_per_particle_step"] / row["sphmpi"]["ns_per_particle_step"]
     row["ratio_per_fluid"] = (row["pysph"]["ns_per_fluid_particle_step"]
                               / row["sphmpi"]["ns_per_fluid_particle_step"])

@@ -20,10 +20,10 @@ ones (:data:`FLUID`: a wall particle's extrapolation sums over fluid only, and
 wall layers are thick in 3-D), or is left empty (:data:`NONE`: halo copies).
 Built with a Verlet skin s (pairs within r + s), the list holds every pair
 within r until some particle has moved s / 2 from where it was built
-(Verlet 1967, Phys. Rev. 159, 98); its extra pairs add exact zeros, the
-kernels being zero past their support.  Memory: 4 bytes
+(Verlet 1967, Phys. Rev. 159, 98); its extra pairs add exact zeros to sums of
+finite values, the kernels being zero past their support.  Memory: 4 bytes
 per stored pair and 4 per half pair of the build, both kept for the next build
-(about 190 B per particle in 2-D with 25 neighbours).
+(about 190 B per particle in 2-D with 25 neighbours, 230 B with a skin of 0.1).
 
 This module knows nothing of MPI or physics.
 """

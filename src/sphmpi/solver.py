@@ -11,9 +11,10 @@ by cell and stores the neighbour list.  Without a Verlet skin it runs before
 every evaluation.  With a skin (``neighbours.skin``) it runs only once a
 particle has moved half the skin since the last build (a maximum over all ranks,
 so every rank count rebuilds at the same steps); in between, the halo's
-positions are refreshed.  The list is built from the field ``x_build``, the
-positions of the last build, which checkpoints keep: a restart rebuilds the very
-list of the uninterrupted run, whose pair order fixes the sums' rounding.
+positions travel with the first stage's other stale fields.  The list is built
+from the field ``x_build``, the positions of the last build, which checkpoints
+keep: a restart rebuilds the very list of the uninterrupted run, whose pair
+order fixes the sums' rounding.
 
 Halo fields are kept valid lazily: the build sends the first sweep's inputs;
 before each later stage the fields it needs that an earlier stage (or the
@@ -128,10 +129,8 @@ class Solver:
         if self.guard is not None and state.fluid is not None:
             self.guard(state)
         if not resume and self._list_stands(state):
-            with self.timers.phase("halo"):
-                self.fresh -= self.integrated | {"x"}
-                self.distribution.halo.refresh(p, ["x"])
-                self.fresh.add("x")
+            # The halo's positions travel with the first stage's other stale fields.
+            self.fresh -= self.integrated | {"x"}
             return
         if not resume and state.fluid is not None:
             self._wrap(state)
