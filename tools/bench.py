@@ -1,7 +1,8 @@
 """Single-rank performance of the WCSPH solver from 1e4 to 1e6 particles.
 
     python tools/bench.py --out results/bench [--sizes 1e4 1e5 1e6] [--steps 20] [--repeat 3]
-                          [--scenes ...] [--set KEY=VALUE ...]
+                          [--scenes ...] [--front-speed V] [--set KEY=VALUE ...]
+                          [--versus KEY=VALUE ...]
 
 For the 2-D dam break and the 3-D dam break, at each particle count (set by dx),
 runs ``sphmpi run`` for ``--steps`` steps in a subprocess, ``--repeat`` times,
@@ -9,10 +10,10 @@ and keeps the median loop.  From the run card: ns per fluid particle-step (and
 particle-steps per second), the mean neighbour count, the time per particle of
 the cell sort and neighbour-list build (``neighbour_search``), each sweep's pair evaluations per second
 (fluid particles x mean neighbours x calls / stage time) and the peak resident
-memory per particle.  A short run from rest never rebuilds a list with a Verlet
-skin (the default): ``--set fluid.initial=uniform --set "fluid.velocity=[3.4, 0]"``
-(one scene at a time) starts the fluid at the dam break's front speed,
-2 sqrt(g H), so the list is rebuilt at that flow's cadence (``builds_in_loop``).
+memory per particle.  A short run from rest would never rebuild a list with a
+Verlet skin (the default): the fluid starts moving along x at ``--front-speed``
+(default 3.4 m/s, the dam break's front speed 2 sqrt(g H); 0: at rest), so the
+list is rebuilt at a flowing run's cadence (``builds_in_loop``).
 ``neighbour_search_ns_per_particle`` is per build, the first one (which also
 loads the compiled code) included.  ``--versus KEY=VALUE`` adds a variant whose
 runs alternate with the base runs, and reports the median ratio of their loop
@@ -153,23 +154,28 @@ def main(argv=None):
     parser.add_argument("--set", dest="overrides", action="append", default=[],
                         metavar="KEY=VALUE", help="scene override for every run, e.g. "
                         "integrator.density=end (repeatable)")
+    parser.add_argument("--front-speed", type=float, default=3.4, metavar="V",
+                        help="the fluid's initial speed along x, m/s (0: at rest)")
     parser.add_argument("--versus", action="append", default=[], metavar="KEY=VALUE",
                         help="also run with this override (repeatable: one variant), "
                         "alternating with the base runs, and report the loop-time ratio")
     args = parser.parse_args(argv)
     variants = [args.overrides] + [args.overrides + [v] for v in args.versus]
+    moving = {case: [] if not args.front_speed else
+              ["fluid.initial=uniform", f"fluid.velocity={[args.front_speed] + [0.0] * (dim - 1)}"]
+              for case, dim in SCENES.items()}
     labels = ["base"] + args.versus
     args.out.mkdir(parents=True, exist_ok=True)
     rows, start_times = [], {}
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         for case in args.scenes:
-            cold, cached = starts(case, int(args.sizes[0]), work, args.overrides)
+            cold, cached = starts(case, int(args.sizes[0]), work, moving[case] + args.overrides)
             start_times[case] = {"cold_s": cold, "cached_s": cached}
             print(f"{case}: cold start {cold:.1f} s, cached start {cached:.2f} s", flush=True)
             for n in args.sizes:
-                for label, row in zip(labels, measure(case, int(n), args.steps, args.repeat,
-                                                      work, variants)):
+                for label, row in zip(labels, measure(case, int(n), args.steps, args.repeat, work,
+                                                      [moving[case] + v for v in variants])):
                     row["variant"] = label
                     rows.append(row)
                     ratio = f"  x{row['versus_ratio']:.3f} base" if "versus_ratio" in row else ""
