@@ -63,3 +63,11 @@ def test_solver_benchmark_reports_every_figure_of_a_row(tmp_path):
     assert result["starts"]["dam_break_2d"]["cold_s"] > 0
     with open(tmp_path / "bench.csv") as fh:
         assert len(list(csv.DictReader(fh))) == 4
+
+
+def test_pair_cost_benchmark_reports_every_variant(tmp_path):
+    out = tmp_path / "pair_cost.json"
+    run_tool(ROOT / "tools" / "bench_pair_cost.py", "--n", "40", "--repeat", "1", "--out", out)
+    result = json.loads(out.read_text())
+    assert result["particles"] == 1600 and 30 < result["pairs_per_particle"] < 40
+    assert len(result["ns_per_pair"]) == 5 and all(t > 0 for t in result["ns_per_pair"].values())
