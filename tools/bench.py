@@ -8,17 +8,18 @@ For the 2-D dam break and the 3-D dam break, at each particle count (set by dx),
 runs ``sphmpi run`` for ``--steps`` steps in a subprocess, ``--repeat`` times,
 and keeps the median loop.  From the run card: ns per fluid particle-step (and
 particle-steps per second), the mean neighbour count, the time per particle of
-the cell sort and neighbour-list build (``neighbour_search``), each sweep's pair evaluations per second
-(fluid particles x mean neighbours x calls / stage time) and the peak resident
-memory per particle.  A short run from rest would never rebuild a list with a
-Verlet skin (the default): the fluid starts moving along x at ``--front-speed``
-(default 3.4 m/s, the dam break's front speed 2 sqrt(g H); 0: at rest), so the
-list is rebuilt at a flowing run's cadence (``builds_in_loop``).
-``neighbour_search_ns_per_particle`` is per build, the first one (which also
-loads the compiled code) included.  ``--versus KEY=VALUE`` adds a variant whose
-runs alternate with the base runs, and reports the median ratio of their loop
-times: on a machine whose speed drifts between runs, the ratio is the figure
-to trust.  Once per
+a neighbour-list build (``neighbour_search``: cell sort, reordering and list;
+the first build, which also loads the compiled code, included), each sweep's
+pair evaluations per second (fluid particles x mean neighbours x calls / stage
+time) and the peak resident memory per particle, of the whole process and up
+to the loop's end (before the final snapshot and checkpoint copy the fields).
+A short run from rest would never rebuild a list with a Verlet skin (the
+default): the fluid starts moving along x at ``--front-speed`` (default 3.4 m/s,
+the dam break's front speed 2 sqrt(g H); 0: at rest), so the list is rebuilt at
+a flowing run's cadence (``builds_in_loop``).  ``--versus KEY=VALUE`` adds a
+variant whose runs alternate with the base runs, and reports the median ratio
+of their loop times: on a machine whose speed drifts between runs, the ratio is
+the figure to trust.  Once per
 scene, at the smallest size: the cold start (empty compile caches) and the
 cached start (second run), each the wall time to the first step.  Writes
 ``bench.json``, ``bench.csv`` and, with matplotlib, ``bench.png`` (ns per
@@ -122,6 +123,7 @@ def row_of(case, dx, results):
            "builds_in_loop": builds - 1,
            "neighbour_search_ns_per_particle": 1e9 * per_build / total,
            "peak_rss_bytes": peak, "peak_bytes_per_particle": peak / total,
+           "loop_peak_bytes_per_particle": card["peak_rss_bytes"]["to_loop_end"] / total,
            "loop_times_s": [r[0]["loop_time_s"] for r in results]}
     for sweep in SWEEPS:
         if sweep in phases and phases[sweep] > 0:
@@ -184,7 +186,9 @@ def main(argv=None):
                           f"ns/particle-step{ratio}  {row['mean_neighbours']:5.1f} neighbours  "
                           f"{row['builds_in_loop']} builds  search "
                           f"{row['neighbour_search_ns_per_particle']:5.1f} ns/particle/build  "
-                          f"peak {row['peak_bytes_per_particle']:6.0f} B/particle", flush=True)
+                          f"peak {row['peak_bytes_per_particle']:6.0f} B/particle "
+                          f"({row['loop_peak_bytes_per_particle']:.0f} to the loop's end)",
+                          flush=True)
     slopes = {}
     series = [(case, label) for case in args.scenes for label in labels]
     for case, label in series:

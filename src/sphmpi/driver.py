@@ -283,6 +283,7 @@ class _Run:
             self.progress.close()
             stop.close()
         self.loop_time = clock.perf_counter() - self.loop_start
+        self.loop_peak_rss = _peak_rss()   # before the final output's copies
         return status
 
     def _observe(self, observed):
@@ -314,6 +315,7 @@ class _Run:
             state.particles)] == k) for k in range(len(SET_NAMES))])
         halo = comm.sum_ints([dist.halo.n_halo, dist.halo.n_owned])
         nbrs = comm.sum_ints([state.particles["nbrs"][state.fluid].sum(), len(state.fluid)])
+        rss = comm.max_array([self.loop_peak_rss, _peak_rss()])
         if not self.root:
             return None
         card = _card(scene, self.plan, state, phases, self.wall_start, self.loop_time,
@@ -324,6 +326,9 @@ class _Run:
         card["writer"] = self.writer.name
         card["halo_fraction"] = float(halo[0] / halo[1]) if halo[1] else 0.0
         card["mean_neighbours"] = float(nbrs[0] / nbrs[1]) if nbrs[1] else 0.0
+        card["peak_rss_bytes"] = {"to_loop_end": int(rss[0]), "with_final_output": int(rss[1]),
+                                  "note": "largest rank; the interpreter and compiled code "
+                                          "included"}
         card["phase_calls"] = self.timers.counts()   # rank 0's; the sweeps run on every rank
         card["load_balance"] = {"threshold": scene.parallel.rebalance_threshold,
                                 "rebalances": dist.rebalances,
@@ -352,6 +357,16 @@ def run(scene, terms, out_dir, *, comm=None, max_steps=None, quiet=False, scene_
         one.start()
     status = one.loop(max_steps, max_wall_time)
     return status, one.finish(status)
+
+
+def _peak_rss():
+    """Peak resident memory of this process so far, bytes (0 where unknown)."""
+    try:
+        import resource
+    except ImportError:     # not on POSIX
+        return 0
+    scale = 1 if sys.platform == "darwin" else 1024   # ru_maxrss: bytes on macOS, KiB on Linux
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * scale
 
 
 def _phases(timers, before_loop):

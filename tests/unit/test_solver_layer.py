@@ -138,6 +138,8 @@ def test_run_card_has_the_required_keys(runs):
     assert c["ranks"] == 1 and c["halo_fraction"] > 0.0  # periodic images are halo too
     assert {"L1", "L2", "Linf"} <= set(c["errors"]["velocity"])
     assert "mass_drift" in c["conservation"] and len(c["conservation"]["momentum"]) == 2
+    rss = c["peak_rss_bytes"]
+    assert 0 < rss["to_loop_end"] <= rss["with_final_output"]
 
 
 def test_final_snapshot_is_at_the_last_step(runs):

@@ -56,7 +56,8 @@ def test_solver_benchmark_reports_every_figure_of_a_row(tmp_path):
         assert r["steps"] == 12
         assert (r["builds_in_loop"] == 12) if rebuilt_every_step else (1 <= r["builds_in_loop"] < 12)
         assert 20 < r["mean_neighbours"] < 32
-        for key in ("ns_per_particle_step", "neighbour_search_ns_per_particle", "peak_bytes_per_particle",
+        for key in ("ns_per_particle_step", "neighbour_search_ns_per_particle",
+                    "peak_bytes_per_particle", "loop_peak_bytes_per_particle",
                     "density_pairs_per_s", "forces_pairs_per_s"):
             assert r[key] > 0, key
     assert set(result["slopes"]) == {"dam_break_2d", "dam_break_2d [neighbours.skin=0]"}
