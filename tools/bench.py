@@ -159,7 +159,7 @@ def main(argv=None):
     parser.add_argument("--front-speed", type=float, default=3.4, metavar="V",
                         help="the fluid's initial speed along x, m/s (0: at rest)")
     parser.add_argument("--versus", action="append", default=[], metavar="KEY=VALUE",
-                        help="also run with this override (repeatable: one variant), "
+                        help="also run with this override, a variant of its own (repeatable), "
                         "alternating with the base runs, and report the loop-time ratio")
     args = parser.parse_args(argv)
     variants = [args.overrides] + [args.overrides + [v] for v in args.versus]
