@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
+import os
 import sys
 from pathlib import Path
 
@@ -171,7 +172,11 @@ def main(argv=None):
         return _run(args, comm)
     if comm.rank != 0:  # the other commands only print: once is enough
         return 0
-    return args.func(args)
+    try:
+        return args.func(args)
+    except BrokenPipeError:   # the reader stopped early (`sphmpi plan ... | head`)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":
