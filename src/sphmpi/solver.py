@@ -166,8 +166,9 @@ class Solver:
         if not self.plan.skin or not self.builds:
             return False
         p = state.particles
-        moved2 = neighbours.largest_move(state.fluid, p["x"], p["x_build"])
-        return self.distribution.comm.max_array([moved2])[0] <= self.allowed_move2
+        with self.timers.phase("halo"):     # a collective: part of the distribution's cost
+            moved2 = neighbours.largest_move(state.fluid, p["x"], p["x_build"])
+            return self.distribution.comm.max_array([moved2])[0] <= self.allowed_move2
 
     def _wrap(self, state):
         """Periodic positions back into the period (with the step's saved positions)."""
