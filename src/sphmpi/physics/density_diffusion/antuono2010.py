@@ -20,9 +20,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from sphmpi.config import option
+from sphmpi.physics import linear
 from sphmpi.physics.term import Snippet, Term
-
-_SINGULAR = 1e-6  # |det L^-1| below this fraction of the product of its diagonal
 
 
 @dataclass(frozen=True)
@@ -34,29 +33,8 @@ def _constants(p, ctx):
     return {"coef": 2.0 * p.delta * ctx.h * ctx.c0, "eta2": 0.01 * ctx.h ** 2}
 
 
-# Solvers of M^T g = b for the renormalised gradient (M = sum (x_j - x_i) (x) grad W V).
-def solve1(m00, b0):
-    return b0 / m00 if abs(m00) > 0.0 else 0.0
-
-
-def solve2(m00, m01, m10, m11, b0, b1):
-    det = m00 * m11 - m01 * m10
-    if not abs(det) > _SINGULAR * abs(m00 * m11):
-        return 0.0, 0.0
-    return (m11 * b0 - m10 * b1) / det, (m00 * b1 - m01 * b0) / det
-
-
-def solve3(m00, m01, m02, m10, m11, m12, m20, m21, m22, b0, b1, b2):
-    # Cramer's rule on the transpose: rows of M^T are the columns of M.
-    c00, c01, c02 = m11 * m22 - m21 * m12, m21 * m02 - m01 * m22, m01 * m12 - m11 * m02
-    det = m00 * c00 + m10 * c01 + m20 * c02
-    if not abs(det) > _SINGULAR * abs(m00 * m11 * m22):
-        return 0.0, 0.0, 0.0
-    c10, c11, c12 = m20 * m12 - m10 * m22, m00 * m22 - m20 * m02, m10 * m02 - m00 * m12
-    c20, c21, c22 = m10 * m21 - m20 * m11, m20 * m01 - m00 * m21, m00 * m11 - m10 * m01
-    return ((c00 * b0 + c10 * b1 + c20 * b2) / det, (c01 * b0 + c11 * b1 + c21 * b2) / det,
-            (c02 * b0 + c12 * b1 + c22 * b2) / det)
-
+# The snippets' helpers: M g = b, or g = 0 (Molteni's form) where M is singular.
+solve1, solve2, solve3 = linear.solve1, linear.solve2, linear.solve3
 
 TERM = Term(
     key="density_diffusion.antuono2010",
@@ -74,7 +52,7 @@ TERM = Term(
                 m{d}{e} -= vg * dx{d} * dx{e}
                 acc_grad_rho{d} += (rho_j - rho_i) * vg * dx{d}
                 """,
-            final="{vec:acc_grad_rho} = density_diffusion_solve{dim}({mat:m}, {vec:acc_grad_rho})"),
+            final="{vec:acc_grad_rho} = density_diffusion_solve{dim}({mat:m}, {vec:acc_grad_rho}, 0.0)"),
         "density": Snippet(
             writes=("drho",), reads_i=("rho", "grad_rho"), reads_j=("m", "rho", "grad_rho", "kind"),
             pair="""

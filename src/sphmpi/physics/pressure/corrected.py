@@ -14,9 +14,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from sphmpi.physics import linear
 from sphmpi.physics.term import Snippet, Term
-
-_SINGULAR = 1e-6  # |det L^-1| below this fraction of the product of its diagonal
 
 
 @dataclass(frozen=True)
@@ -24,28 +23,8 @@ class Params:
     """The corrected pressure gradient has no parameters."""
 
 
-# Solvers of M g = b (M = sum V_j (x_j - x_i) (x) grad W is symmetric); b if M is singular.
-def solve1(m00, b0):
-    return b0 / m00 if abs(m00) > 0.0 else b0
-
-
-def solve2(m00, m01, m10, m11, b0, b1):
-    det = m00 * m11 - m01 * m10
-    if not abs(det) > _SINGULAR * abs(m00 * m11):
-        return b0, b1
-    return (m11 * b0 - m01 * b1) / det, (m00 * b1 - m10 * b0) / det
-
-
-def solve3(m00, m01, m02, m10, m11, m12, m20, m21, m22, b0, b1, b2):
-    c00, c01, c02 = m11 * m22 - m12 * m21, m02 * m21 - m01 * m22, m01 * m12 - m02 * m11
-    det = m00 * c00 + m01 * (m12 * m20 - m10 * m22) + m02 * (m10 * m21 - m11 * m20)
-    if not abs(det) > _SINGULAR * abs(m00 * m11 * m22):
-        return b0, b1, b2
-    c10, c11, c12 = m12 * m20 - m10 * m22, m00 * m22 - m02 * m20, m02 * m10 - m00 * m12
-    c20, c21, c22 = m10 * m21 - m11 * m20, m01 * m20 - m00 * m21, m00 * m11 - m01 * m10
-    return ((c00 * b0 + c01 * b1 + c02 * b2) / det, (c10 * b0 + c11 * b1 + c12 * b2) / det,
-            (c20 * b0 + c21 * b1 + c22 * b2) / det)
-
+# The snippets' helpers: M g = b, or g = b (the uncorrected form) where M is singular.
+solve1, solve2, solve3 = linear.solve1, linear.solve2, linear.solve3
 
 TERM = Term(
     key="pressure.corrected",
@@ -67,7 +46,7 @@ TERM = Term(
                 pg_g{d} += (p_j - p_i) * pg_v * dx{d}
                 """,
             final="""
-                {vec:pg_g} = pressure_solve{dim}({mat:pg_m}, {vec:pg_g})
+                {vec:pg_g} = pressure_solve{dim}({mat:pg_m}, {vec:pg_g}, 1.0)
                 acc_a{d} -= pg_g{d} / rho_i
                 """),
     },
