@@ -52,7 +52,8 @@ TERM = Term(
                 m{d}{e} -= vg * dx{d} * dx{e}
                 acc_grad_rho{d} += (rho_j - rho_i) * vg * dx{d}
                 """,
-            final="{vec:acc_grad_rho} = density_diffusion_solve{dim}({mat:m}, {vec:acc_grad_rho}, 0.0)"),
+            final="{vec:acc_grad_rho} = "
+                  "density_diffusion_solve{dim}({mat:m}, {vec:acc_grad_rho}, False)"),
         "density": Snippet(
             writes=("drho",), reads_i=("rho", "grad_rho"), reads_j=("m", "rho", "grad_rho", "kind"),
             pair="""

@@ -46,7 +46,7 @@ TERM = Term(
                 pg_g{d} += (p_j - p_i) * pg_v * dx{d}
                 """,
             final="""
-                {vec:pg_g} = pressure_solve{dim}({mat:pg_m}, {vec:pg_g}, 1.0)
+                {vec:pg_g} = pressure_solve{dim}({mat:pg_m}, {vec:pg_g}, True)
                 acc_a{d} -= pg_g{d} / rho_i
                 """),
     },
