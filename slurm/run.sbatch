@@ -14,9 +14,9 @@
 #     once OUT holds a checkpoint;
 #  4. SLURM sends SIGUSR1 to this shell 300 s before the time limit (--signal=B:...);
 #     the shell forwards it to the launcher (srun and mpiexec pass it on to every rank)
-#     and, in case a launcher does not, also creates OUT/stop, which rank 0 checks after
-#     every step. sphmpi stops all ranks after the same step, writes a checkpoint and
-#     exits with status 4;
+#     and, in case a launcher does not, creates OUT/stop STOP_FILE_GRACE seconds later
+#     if the run is still going (rank 0 checks for that file after every step). sphmpi
+#     stops all ranks after the same step, writes a checkpoint and exits with status 4;
 #  5. on status 4 after the warning (or after --max-wall-time) it submits itself again,
 #     at most SPHMPI_MAX_RESUBMITS times, and only while the run makes progress; on 0 it
 #     ends; any other status (2 invalid scene, 3 health monitor, ...) is the job's status.
@@ -47,6 +47,7 @@
 #              compiled code does not depend on dx; the warm-up's output is discarded)
 #   SPHMPI_CACHE_DIR   generated Numba modules          $HOME/.cache/sphmpi
 #   NUMBA_CACHE_DIR    Numba's cache of library functions   $SPHMPI_CACHE_DIR/numba
+#   STOP_FILE_GRACE  seconds after SIGUSR1 before the fallback stop file        60
 #   SPHMPI_MAX_RESUBMITS  most resubmissions of one chain                     20
 #   SPHMPI_RESUBMITS   resubmissions so far (set by the script itself)         0
 #   DRY_RUN=1 (or the argument --dry-run): print the environment and the exact warm-up,
@@ -86,6 +87,7 @@ PYTHON=${PYTHON:-python}
 RESTART=${RESTART:-auto}
 WARMUP=${WARMUP:-auto}
 WARMUP_ARGS=${WARMUP_ARGS:-}
+STOP_FILE_GRACE=${STOP_FILE_GRACE:-60}
 SPHMPI_MAX_RESUBMITS=${SPHMPI_MAX_RESUBMITS:-20}
 SPHMPI_RESUBMITS=${SPHMPI_RESUBMITS:-0}
 SPHMPI_LAST_STEP=${SPHMPI_LAST_STEP:-}
@@ -150,6 +152,7 @@ export SPHMPI_CACHE_DIR=${SPHMPI_CACHE_DIR:-$HOME/.cache/sphmpi}
 export NUMBA_CACHE_DIR=${NUMBA_CACHE_DIR:-$SPHMPI_CACHE_DIR/numba}
 export OMP_NUM_THREADS=$THREADS NUMBA_NUM_THREADS=$THREADS
 export SCENE OUT EXTRA LAUNCHER SRUN_MPI MPIEXEC MPIEXEC_FLAGS PYTHON THREADS WARMUP WARMUP_ARGS
+export STOP_FILE_GRACE
 export SPHMPI_MAX_RESUBMITS
 printf 'env: %s\n' "$(quote_cmd "SPHMPI_CACHE_DIR=$SPHMPI_CACHE_DIR" \
     "NUMBA_CACHE_DIR=$NUMBA_CACHE_DIR" "OMP_NUM_THREADS=$OMP_NUM_THREADS" \
@@ -210,21 +213,35 @@ PY
     *) say "LAUNCHER must be srun or mpiexec, not '$LAUNCHER'"; exit 2 ;;
 esac
 
+[[ $STOP_FILE_GRACE =~ ^[0-9]+$ ]] || {
+    say "STOP_FILE_GRACE must be a whole number of seconds, not '$STOP_FILE_GRACE'"; exit 2; }
+
 # --- the signal: forwarded to the ranks; the stop file is the fallback ---------------
 # Our stop file says so, so a later job can tell it from one a user created.
 STOP_MARK="created by sphmpi's slurm/run.sbatch on SIGUSR1"
 warned=0
 cancelled=0
-made_stop_file=0
 run_pid=
+fallback_pid=
+# The stop file only once the forwarded signal had its chance: written at once, it
+# would race the signal, and a launcher that forwards would go untested.
 # shellcheck disable=SC2317  # the handlers run from the traps below
 on_usr1() {
     warned=1
     say "SIGUSR1 (time limit near): asking the run to checkpoint and stop"
     [[ -n $run_pid ]] && kill -USR1 "$run_pid" 2>/dev/null
-    if [[ ! -e $OUT/stop ]]; then
-        echo "$STOP_MARK" >"$OUT/stop" && made_stop_file=1
-    fi
+    [[ -n $fallback_pid ]] && return
+    (
+        trap 'kill "$nap" 2>/dev/null; exit 0' TERM
+        sleep "$STOP_FILE_GRACE" &
+        nap=$!
+        wait "$nap"
+        if kill -0 "$run_pid" 2>/dev/null && [[ ! -e $OUT/stop ]]; then
+            say "the run is still going ${STOP_FILE_GRACE} s after SIGUSR1: writing $OUT/stop"
+            echo "$STOP_MARK" >"$OUT/stop"
+        fi
+    ) &
+    fallback_pid=$!
 }
 # shellcheck disable=SC2317
 on_term() {
@@ -316,11 +333,14 @@ else
         fi
         rm -rf "$WARM_DIR"
     fi
-    # A stop file of ours left by a job killed before it could remove it would stop
+    # A stop file of ours (left by a job killed before it could remove it) would stop
     # this run at once; a user's (any other content) is honoured.
-    if [[ -f $OUT/stop ]] && [[ $(head -n 1 "$OUT/stop") == "$STOP_MARK" ]]; then
-        rm -f "$OUT/stop"
-    fi
+    remove_our_stop_file() {
+        if [[ -f $OUT/stop ]] && [[ $(head -n 1 "$OUT/stop") == "$STOP_MARK" ]]; then
+            rm -f "$OUT/stop"
+        fi
+    }
+    remove_our_stop_file
     trap on_usr1 USR1
     trap on_term TERM
     "${run_cmd[@]}" &
@@ -332,7 +352,11 @@ else
         kill -0 "$run_pid" 2>/dev/null || break
     done
     trap - USR1 TERM
-    ((made_stop_file)) && rm -f "$OUT/stop"
+    if [[ -n $fallback_pid ]]; then
+        kill "$fallback_pid" 2>/dev/null
+        wait "$fallback_pid" 2>/dev/null
+    fi
+    remove_our_stop_file
     ranks=$(card_field ranks)
     if [[ -n $ranks && $ranks != "$NTASKS" ]]; then
         say "warning: the run card says $ranks ranks, not $NTASKS: each task may have run" \

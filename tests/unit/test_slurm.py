@@ -35,7 +35,8 @@ OWN = {"SCENE", "OUT", "EXTRA", "LAUNCHER", "SRUN_MPI", "MPIEXEC", "MPIEXEC_FLAG
        "THREADS", "RESTART", "WARMUP", "WARMUP_ARGS", "DRY_RUN", "NODE_COUNTS", "DX", "STEPS",
        "DIM", "SCALING_NODES", "SIMULATED_STATUS", "SIMULATED_SIGNAL", "SPHMPI_SBATCH",
        "SPHMPI_SCRIPT", "SPHMPI_RESUBMITS", "SPHMPI_MAX_RESUBMITS", "SPHMPI_LAST_STEP",
-       "SPHMPI_CACHE_DIR", "NUMBA_CACHE_DIR", "OMP_NUM_THREADS", "NUMBA_NUM_THREADS"}
+       "SPHMPI_CACHE_DIR", "NUMBA_CACHE_DIR", "OMP_NUM_THREADS", "NUMBA_NUM_THREADS",
+       "STOP_FILE_GRACE"}
 
 
 def environment(tmp_path, **values):
@@ -291,8 +292,10 @@ def test_run_sbatch_stops_on_sigusr1_with_a_checkpoint_and_resubmits_itself(tmp_
                     f'env > {tmp_path}/env\necho 4242\n')
     fake.chmod(0o755)
     out = tmp_path / "out"
+    # A fallback stop file long after the forwarded signal: only the signal can stop it.
     values = dict(LAUNCHER="mpiexec", SLURM_JOB_NUM_NODES=1, SLURM_NTASKS_PER_NODE=2,
                   SLURM_CPUS_PER_TASK=1, SPHMPI_SBATCH=fake, SLURM_MEM_PER_CPU=100,
+                  STOP_FILE_GRACE=600,
                   EXTRA="--set dx=0.05 --set time.t_end=1000 --max-steps 1000000 --quiet")
     job = subprocess.Popen(["bash", str(RUN)], cwd=ROOT, stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, text=True,
@@ -326,6 +329,44 @@ def test_run_sbatch_stops_on_sigusr1_with_a_checkpoint_and_resubmits_itself(tmp_
     assert done.returncode == 0, done.stderr[-3000:]
     assert "restarting from" in done.stderr and "warm-up skipped" in done.stderr
     assert json.loads((out / "run.json").read_text())["steps"] == steps + 3
+
+
+def test_a_launcher_that_does_not_forward_sigusr1_is_stopped_by_the_fallback_stop_file(
+        tmp_path):
+    """A fake srun that keeps SIGUSR1 to itself: STOP_FILE_GRACE seconds later the batch
+    shell writes OUT/stop, the run stops with a checkpoint, the shell resubmits (it was
+    the time-limit warning, not a user's stop file) and removes the file it wrote."""
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    (bin_dir / "srun").write_text(
+        "#!/bin/bash\n"
+        "trap 'echo \"fake srun: SIGUSR1 kept, not forwarded\" >&2' USR1\n"
+        'while [[ $1 == --* ]]; do shift; done\n'
+        '"$@" &\npid=$!\n'
+        'while :; do wait "$pid"; s=$?; kill -0 "$pid" 2>/dev/null || exit "$s"; done\n')
+    (bin_dir / "sbatch").write_text("#!/bin/bash\necho 4343\n")
+    for tool in ("srun", "sbatch"):
+        (bin_dir / tool).chmod(0o755)
+    out = tmp_path / "out"
+    env = environment(tmp_path, LAUNCHER="srun", SLURM_JOB_NUM_NODES=1,
+                      SLURM_NTASKS_PER_NODE=1, SLURM_CPUS_PER_TASK=1, STOP_FILE_GRACE=2,
+                      SPHMPI_SBATCH=bin_dir / "sbatch",
+                      EXTRA="--set dx=0.05 --set time.t_end=1000 --max-steps 1000000 --quiet")
+    env["PATH"] = f"{bin_dir}{os.pathsep}{env['PATH']}"
+    job = subprocess.Popen(["bash", str(RUN)], cwd=ROOT, stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        assert wait_for(lambda: (out / "snapshots" / "snapshot_000000.h5").exists())
+        job.send_signal(signal.SIGUSR1)
+        stdout, stderr = job.communicate(timeout=120)
+    finally:
+        job.kill()
+    assert job.returncode == 0, stderr[-3000:]
+    assert "SIGUSR1 kept" in stderr and "2 s after SIGUSR1: writing" in stderr
+    assert "stopped: stop file" in stderr and "submitted job 4343" in stderr
+    steps = json.loads((out / "run.json").read_text())["steps"]
+    assert (out / "checkpoints" / f"checkpoint_{steps:09d}.h5").exists()
+    assert not (out / "stop").exists()
 
 
 def test_a_scaling_job_writes_its_run_card_where_the_layout_says(tmp_path):
