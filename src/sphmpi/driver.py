@@ -23,7 +23,7 @@ from .diagnostics.health import HealthError, Monitor, check_on_all_ranks
 from .diagnostics.progress import Progress
 from .diagnostics.runcard import format_summary, write_run_card
 from .diagnostics.timers import PhaseTimers, reduce_phases
-from .fields import FIELDS, SET_NAMES, ParticleSet
+from .fields import FIELDS, SET_NAMES, ParticleSet, Rows
 from .initial import make_particles
 from .integrators import stepper
 from .io import checkpoint
@@ -46,12 +46,13 @@ EXIT_HEALTH = 3  # exit status of a run stopped by the health monitor
 RESTART_MAY_CHANGE = ("time.t_end", "output", "parallel")
 
 
-def _local_sets(dist, particles, fields):
-    """Set name -> {field: this rank's owned rows}: the same sets and fields on every rank."""
+def _local_sets(dist, particles, fields, change=None):
+    """Set name -> :class:`Rows` of this rank's owned particles (a field is copied when
+    a writer reads it): the same sets and fields on every rank."""
     kind, owned = particles["kind"], dist.owned_index(particles)
     present = dist.comm.sum_ints([np.count_nonzero(kind[owned] == k)
                                   for k in range(len(SET_NAMES))])
-    return {name: {f: particles[f][owned[kind[owned] == k]] for f in fields if f in particles}
+    return {name: Rows(particles, owned[kind[owned] == k], fields, change)
             for k, name in enumerate(SET_NAMES) if present[k]}
 
 
@@ -187,9 +188,9 @@ class _Run:
 
     def write_snapshot(self, index):
         path = self.out_dir / "snapshots" / snapshot_name(index)
-        sets = _local_sets(self.dist, self.state.particles, self.plan.output_fields)
-        for fields in sets.values():   # a checkpoint keeps x as it is, a snapshot in the period
-            fields["x"] = self.solver.in_period(fields["x"])
+        # A checkpoint keeps x as it is, a snapshot in the period.
+        sets = _local_sets(self.dist, self.state.particles, self.plan.output_fields,
+                           {"x": self.solver.in_period})
         self.writer.write(path, sets, self._meta())
         self.written = (self.state.step, path)
         return path

@@ -7,11 +7,12 @@ sends or writes them either.
 """
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Field", "FIELDS", "FLUID", "WALL", "SET_NAMES", "ParticleSet"]
+__all__ = ["Field", "FIELDS", "FLUID", "WALL", "SET_NAMES", "ParticleSet", "Rows"]
 
 #: Values of the ``kind`` field.
 FLUID, WALL = 0, 1
@@ -102,3 +103,33 @@ class ParticleSet:
             out[len(index):] = 0
             self.arrays[name] = out
         self.n = len(index) + extra
+
+
+class Rows(Mapping):
+    """Some rows of a :class:`ParticleSet`, as a read-only mapping field -> array that
+    copies a field's rows only when it is read (and again at each read).  A writer
+    that takes one field at a time then holds one field's copy, not the whole set's.
+
+    ``index``: the rows, in order; ``names``: the fields, in order; ``change``:
+    field -> function applied to the copy (e.g. positions brought into a period).
+    """
+
+    def __init__(self, particles, index, names, change=None):
+        self.particles, self.index = particles, index
+        self.names = tuple(f for f in names if f in particles)
+        self.change = change or {}
+
+    def __getitem__(self, name):
+        if name not in self.names:
+            raise KeyError(name)
+        rows = self.particles[name][self.index]
+        return self.change[name](rows) if name in self.change else rows
+
+    def __contains__(self, name):      # without copying (Mapping's would read the field)
+        return name in self.names
+
+    def __iter__(self):
+        return iter(self.names)
+
+    def __len__(self):
+        return len(self.names)

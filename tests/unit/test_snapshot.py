@@ -2,6 +2,8 @@
 import json
 import math
 import os
+import tracemalloc
+from collections.abc import Mapping
 
 import h5py
 import numpy as np
@@ -9,7 +11,10 @@ import pytest
 
 import sphmpi
 from sphmpi.io import read_snapshot, write_snapshot
+from sphmpi.fields import ParticleSet, Rows
 from sphmpi.io.snapshot import SCHEMA_VERSION, list_snapshots, snapshot_name
+from sphmpi.io.writers import GatherWriter
+from sphmpi.parallel.comm import SerialComm
 
 
 def make_sets(rng, n_fluid=7, n_wall=4):
@@ -259,3 +264,65 @@ def test_list_snapshots_sorts_by_index_and_ignores_temporaries(tmp_path):
     assert list_snapshots(tmp_path / snapshot_name(5)) == []
     with pytest.raises(ValueError, match="nowhere"):
         list_snapshots(tmp_path / "nowhere")
+
+
+class MadeWhenRead(Mapping):
+    """Fields made (copied) when read, as :class:`sphmpi.fields.Rows` does."""
+
+    def __init__(self, fields):
+        self.fields = fields
+
+    def __getitem__(self, name):
+        return self.fields[name].copy()
+
+    def __contains__(self, name):
+        return name in self.fields
+
+    def __iter__(self):
+        return iter(self.fields)
+
+    def __len__(self):
+        return len(self.fields)
+
+
+@pytest.mark.parametrize("how", ["write_snapshot", "gather writer"])
+def test_a_set_made_when_read_is_written_holding_a_few_fields_not_all(tmp_path, how):
+    """Twelve fields of 800 kB: the allocations at the write's peak (numpy's, which
+    tracemalloc sees) stay under six fields' worth, against twelve for a writer that
+    reads the whole set first.  The gathering writer holds the ids and their order
+    besides the field read, its gathered copy and its id-ordered copy."""
+    n, names = 100_000, [f"f{k}" for k in range(10)]
+    rng = np.random.default_rng(8)
+    fields = {"id": rng.permutation(n).astype(np.int64), "x": rng.random((n, 1))}
+    fields.update({name: rng.random(n) for name in names})
+    path = tmp_path / "s.h5"
+    tracemalloc.start()
+    try:
+        if how == "write_snapshot":
+            write_snapshot(path, {"fluid": MadeWhenRead(fields)}, meta={})
+        else:
+            GatherWriter(SerialComm()).write(path, {"fluid": MadeWhenRead(fields)}, meta={})
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 6 * 8 * n, f"{peak / (8 * n):.1f} fields' worth held at once"
+    snap = read_snapshot(path, sort_by_id=True)
+    order = np.argsort(fields["id"])
+    for field, data in fields.items():
+        np.testing.assert_array_equal(snap.sets["fluid"][field], data[order])
+
+
+def test_rows_copy_a_field_when_read_and_apply_its_change():
+    particles = ParticleSet(["id", "x", "rho"], 5, 2)
+    particles["id"][:] = np.arange(5) + 10
+    particles["x"][:] = np.arange(10.0).reshape(5, 2)
+    rows = Rows(particles, np.array([4, 1]), ["id", "x", "v"], {"x": lambda x: -x})
+    assert list(rows) == ["id", "x"] and len(rows) == 2   # v is not allocated
+    assert "x" in rows and "v" not in rows and "rho" not in rows
+    ids = rows["id"]
+    np.testing.assert_array_equal(ids, [14, 11])
+    ids[0] = 0                                             # a copy, not a view
+    assert particles["id"][4] == 14
+    np.testing.assert_array_equal(rows["x"], [[-8.0, -9.0], [-2.0, -3.0]])
+    with pytest.raises(KeyError):
+        rows["rho"]                                        # allocated, not named

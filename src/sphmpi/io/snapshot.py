@@ -116,56 +116,122 @@ def write_snapshot(path, sets, *, meta, compression=None):
         only once the new one is complete.
     sets : Mapping[str, Mapping[str, array_like]]
         Set name -> field name -> numeric array whose first axis is particles.
-        Every set needs ``id`` and ``x``.
+        Every set needs ``id`` and ``x``.  Fields are read one at a time, in
+        order, and written before the next is read: a mapping that makes each
+        array when asked (e.g. :class:`sphmpi.fields.Rows`) keeps one field in
+        memory, not the whole set.
     meta : Mapping[str, object]
         Metadata stored as ``/meta`` attributes (see the module docstring).
     compression : {"gzip", None}, optional
         Dataset compression filter (gzip uses the byte shuffle as well).
+
+    Returns
+    -------
+    dict[str, dict[str, tuple[numpy.dtype, tuple]]]
+        Set -> field -> (dtype, shape past the first axis) of what was written.
 
     Raises
     ------
     ValueError
         On a missing required field, fields of different lengths, a non-numeric
         field, an unsupported meta value, a reserved meta key or an unknown
-        ``compression``. Nothing is written then.
+        ``compression``. No file appears at ``path`` then (a bad field is
+        found when it is read, and the temporary file is removed).
     FileNotFoundError
         If the directory of ``path`` does not exist.
     """
-    if compression not in _COMPRESSIONS:
-        raise ValueError(f"compression must be one of {_COMPRESSIONS}, got {compression!r}")
-    arrays = _checked_sets(sets)
-    attributes, json_keys = encode_meta(meta)
+    check_structure(sets)
+    with SnapshotFile(path, meta, compression) as out:
+        for set_name, fields in sets.items():
+            for field in fields:
+                out.add(set_name, field, fields[field])   # no reference kept past the write
+    return out.written
 
-    def body(f):
-        write_meta(f, attributes, json_keys)
-        particles = f.create_group("particles", track_order=True)
-        for set_name, fields in arrays.items():
-            set_group = particles.create_group(set_name, track_order=True)
-            for field, data in fields.items():
-                set_group.create_dataset(field, data=data, **_filter_options(data, compression))
 
-    write_atomically(path, body)
+class SnapshotFile:
+    """A snapshot written one field at a time: ``with SnapshotFile(path, meta) as out:
+    out.add(set, field, array)``.  The file is written under a temporary name and
+    renamed to ``path`` when the block ends without an exception, once every set
+    holds the required fields; otherwise the temporary file is removed.
+
+    ``written`` records set -> field -> (dtype, shape past the first axis).
+    """
+
+    def __init__(self, path, meta, compression=None):
+        if compression not in _COMPRESSIONS:
+            raise ValueError(f"compression must be one of {_COMPRESSIONS}, got {compression!r}")
+        self.path = Path(path)
+        self.compression = compression
+        self.attributes, self.json_keys = encode_meta(meta)
+        self.written = {}
+        self._lengths = {}
+        self._file = self._tmp = None
+
+    def __enter__(self):
+        if not self.path.parent.is_dir():
+            raise FileNotFoundError(f"directory of snapshot {self.path} does not exist")
+        self._tmp = temporary_name(self.path)
+        self._file = h5py.File(self._tmp, "w", track_order=True)
+        try:
+            write_meta(self._file, self.attributes, self.json_keys)
+            self._particles = self._file.create_group("particles", track_order=True)
+        except BaseException:
+            self._discard()
+            raise
+        return self
+
+    def add(self, set_name, field, values):
+        """Write one field of one set (the set is created by its first field)."""
+        data = self._checked(set_name, field, values)
+        group = self._particles.get(set_name)
+        if group is None:
+            group = self._particles.create_group(set_name, track_order=True)
+        group.create_dataset(field, data=data, **_filter_options(data, self.compression))
+        self.written.setdefault(set_name, {})[field] = (data.dtype, data.shape[1:])
+
+    def __exit__(self, kind, error, trace):
+        if kind is not None:
+            self._discard()
+            return False
+        try:
+            for set_name, fields in self.written.items():
+                missing = [name for name in REQUIRED_FIELDS if name not in fields]
+                if missing:
+                    raise ValueError(f"set '{set_name}' lacks required field(s) "
+                                     f"{', '.join(missing)}")
+            self._file.close()
+            publish(self._tmp, self.path)
+        except BaseException:
+            self._discard()
+            raise
+        return False
+
+    def _discard(self):
+        try:
+            self._file.close()
+        finally:
+            self._tmp.unlink(missing_ok=True)
+
+    def _checked(self, set_name, field, values):
+        _check_name(set_name, "set name")
+        _check_name(field, f"field name in set '{set_name}'")
+        if field in self.written.get(set_name, ()):
+            raise ValueError(f"set '{set_name}' field '{field}' is written twice")
+        data = np.asarray(values)
+        if data.ndim == 0:
+            raise ValueError(f"set '{set_name}' field '{field}' is a scalar; need one row per particle")
+        if data.dtype.kind not in "biufc":
+            raise ValueError(f"set '{set_name}' field '{field}' has non-numeric dtype {data.dtype}")
+        first, length = self._lengths.setdefault(set_name, (field, data.shape[0]))
+        if data.shape[0] != length:
+            raise ValueError(f"set '{set_name}' field '{field}' has {data.shape[0]} rows, "
+                             f"but '{first}' has {length}")
+        return data
 
 
 def temporary_name(path, tag=None):
     """The name a file is written under before it is renamed to ``path``."""
     return path.with_name(f".{path.name}.tmp-{os.getpid() if tag is None else tag}")
-
-
-def write_atomically(path, body, **file_options):
-    """Write the HDF5 file ``path`` by calling ``body(h5py.File)`` on a temporary file
-    that is flushed to the disk and renamed to ``path`` only once complete."""
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise FileNotFoundError(f"directory of snapshot {path} does not exist")
-    tmp = temporary_name(path)
-    try:
-        with h5py.File(tmp, "w", track_order=True, **file_options) as f:
-            body(f)
-        publish(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def publish(tmp, path):
@@ -248,11 +314,10 @@ def read_snapshot(path, *, sort_by_id=False):
     return Snapshot(meta=meta, sets=sets)
 
 
-def _checked_sets(sets):
-    """Validated ``{set: {field: ndarray}}``; raises before any file is touched."""
+def check_structure(sets):
+    """Set and field names, and the required fields, before any file is touched."""
     if not isinstance(sets, Mapping):
         raise ValueError(f"sets must be a mapping of set name to fields, got {type(sets).__name__}")
-    checked = {}
     for set_name, fields in sets.items():
         _check_name(set_name, "set name")
         if not isinstance(fields, Mapping):
@@ -260,25 +325,8 @@ def _checked_sets(sets):
         missing = [name for name in REQUIRED_FIELDS if name not in fields]
         if missing:
             raise ValueError(f"set '{set_name}' lacks required field(s) {', '.join(missing)}")
-        arrays = {}
-        length = None
-        for field, values in fields.items():
+        for field in fields:
             _check_name(field, f"field name in set '{set_name}'")
-            data = np.asarray(values)
-            if data.ndim == 0:
-                raise ValueError(f"set '{set_name}' field '{field}' is a scalar; need one row per particle")
-            if data.dtype.kind not in "biufc":
-                raise ValueError(f"set '{set_name}' field '{field}' has non-numeric dtype {data.dtype}")
-            if length is None:
-                length, first = data.shape[0], field
-            elif data.shape[0] != length:
-                raise ValueError(
-                    f"set '{set_name}' field '{field}' has {data.shape[0]} rows, "
-                    f"but '{first}' has {length}"
-                )
-            arrays[field] = data
-        checked[set_name] = arrays
-    return checked
 
 
 def _check_name(name, what):

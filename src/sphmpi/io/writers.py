@@ -29,12 +29,14 @@ from __future__ import annotations
 import random
 import shutil
 import zlib
+from contextlib import nullcontext
 
 import h5py
 import numpy as np
 
 from ..parallel.collect import id_order
-from .snapshot import encode_meta, publish, temporary_name, write_meta, write_snapshot
+from .snapshot import (SnapshotFile, check_structure, encode_meta, publish, temporary_name,
+                       write_meta, write_snapshot)
 
 __all__ = ["WRITERS", "make_writer", "piece_folders", "GatherWriter", "RankFilesWriter",
            "MpioWriter"]
@@ -74,7 +76,8 @@ def make_writer(comm, choice="auto", compression=False):
 
 
 class GatherWriter:
-    """Gather to rank 0, sort by id, write serially."""
+    """Gather to rank 0, sort by id, write serially: one field at a time, so rank 0
+    holds one gathered field (and its id-ordered copy), not the whole set."""
 
     name = "gather"
 
@@ -82,15 +85,20 @@ class GatherWriter:
         self.comm, self.compression = comm, "gzip" if compression else None
 
     def write(self, path, sets, meta):
-        gathered = {}
-        for set_name, fields in sets.items():
-            columns = {f: self.comm.gatherv(np.ascontiguousarray(a)) for f, a in fields.items()}
-            if self.comm.rank == 0:
-                order = id_order(columns["id"])
-                gathered[set_name] = {f: a[order] for f, a in columns.items()}
-        if self.comm.rank == 0:
-            write_snapshot(path, gathered, meta=meta, compression=self.compression)
-        self.comm.barrier()
+        comm, root = self.comm, self.comm.rank == 0
+        if root:
+            check_structure(sets)
+        with SnapshotFile(path, meta, self.compression) if root else nullcontext() as out:
+            for set_name, fields in sets.items():
+                ids = comm.gatherv(np.ascontiguousarray(fields["id"]))
+                order = id_order(ids) if root else None
+                for field in fields:
+                    column = ids if field == "id" else \
+                        comm.gatherv(np.ascontiguousarray(fields[field]))
+                    if root:
+                        out.add(set_name, field, column[order])
+                    del column   # before the next field is read
+        comm.barrier()
 
 
 class RankFilesWriter:
@@ -115,7 +123,8 @@ class RankFilesWriter:
             folder.mkdir()
         comm.barrier()
         piece = folder / f"rank_{comm.rank:05d}.h5"
-        write_snapshot(piece, sets, meta={"rank": comm.rank}, compression=self.compression)
+        written = write_snapshot(piece, sets, meta={"rank": comm.rank},
+                                 compression=self.compression)
         # Every piece is complete before the joining file names them.
         counts = {s: comm.allgatherv(np.array([len(f["id"])], dtype=np.int64))
                   for s, f in sets.items()}
@@ -126,11 +135,11 @@ class RankFilesWriter:
                 with h5py.File(tmp, "w", track_order=True) as f:
                     write_meta(f, attributes, json_keys)
                     particles = f.create_group("particles", track_order=True)
-                    for set_name, fields in sets.items():
+                    for set_name, fields in written.items():
                         group = particles.create_group(set_name, track_order=True)
-                        for field, local in fields.items():
+                        for field, (dtype, tail) in fields.items():
                             group.create_virtual_dataset(field, self._layout(
-                                folder, set_name, field, local, counts[set_name]))
+                                folder, set_name, field, dtype, tail, counts[set_name]))
                 publish(tmp, path)
             except BaseException:
                 tmp.unlink(missing_ok=True)
@@ -140,15 +149,14 @@ class RankFilesWriter:
                     shutil.rmtree(old, ignore_errors=True)
         comm.barrier()
 
-    def _layout(self, folder, set_name, field, local, counts):
-        tail = local.shape[1:]
-        layout = h5py.VirtualLayout(shape=(int(counts.sum()), *tail), dtype=local.dtype)
+    def _layout(self, folder, set_name, field, dtype, tail, counts):
+        layout = h5py.VirtualLayout(shape=(int(counts.sum()), *tail), dtype=dtype)
         start = 0
         for rank, n in enumerate(int(c) for c in counts):
             if n:
                 source = h5py.VirtualSource(
                     f"{folder.name}/rank_{rank:05d}.h5",
-                    f"/particles/{set_name}/{field}", shape=(n, *tail), dtype=local.dtype)
+                    f"/particles/{set_name}/{field}", shape=(n, *tail), dtype=dtype)
                 layout[start:start + n] = source
             start += n
         return layout
