@@ -12,7 +12,7 @@ a neighbour-list build (``neighbour_search``: cell sort, reordering and list;
 the first build, which also loads the compiled code, included), each sweep's
 pair evaluations per second (fluid particles x mean neighbours x calls / stage
 time) and the peak resident memory per particle, of the whole process and up
-to the loop's end (before the final snapshot and checkpoint copy the fields).
+to the loop's end (before the final snapshot and checkpoint).
 A short run from rest would never rebuild a list with a Verlet skin (the
 default): the fluid starts moving along x at ``--front-speed`` (default 3.4 m/s,
 the dam break's front speed 2 sqrt(g H); 0: at rest), so the list is rebuilt at

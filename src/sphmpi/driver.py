@@ -284,7 +284,7 @@ class _Run:
             self.progress.close()
             stop.close()
         self.loop_time = clock.perf_counter() - self.loop_start
-        self.loop_peak_rss = _peak_rss()   # before the final output's copies
+        self.loop_peak_rss = _peak_rss()   # before the final output
         return status
 
     def _observe(self, observed):

@@ -47,7 +47,11 @@ def _listed(directory):
 
 def checks(sets):
     """Per set: the particle count and the sum of the ids (of this rank's rows)."""
-    return {name: [len(f["id"]), int(np.sum(f["id"], dtype=np.int64))] for name, f in sets.items()}
+    counts = {}
+    for name, fields in sets.items():
+        ids = fields["id"]
+        counts[name] = [len(ids), int(np.sum(ids, dtype=np.int64))]
+    return counts
 
 
 def write(writer, directory, step, sets, meta, extra_state, comm):

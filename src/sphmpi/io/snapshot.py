@@ -165,7 +165,7 @@ class SnapshotFile:
         self.attributes, self.json_keys = encode_meta(meta)
         self.written = {}
         self._lengths = {}
-        self._file = self._tmp = None
+        self._file = self._tmp = self._particles = None
 
     def __enter__(self):
         if not self.path.parent.is_dir():

@@ -191,11 +191,12 @@ class MpioWriter:
             for set_name, fields in sets.items():
                 offset, n, total = layout[set_name]
                 group = particles.create_group(set_name, track_order=True)
-                for field, local in fields.items():
-                    data = np.ascontiguousarray(local)
+                for field in fields:
+                    data = np.ascontiguousarray(fields[field])
                     dataset = group.create_dataset(field, shape=(total, *data.shape[1:]),
                                                    dtype=data.dtype)
                     _collective_write(dataset, data, offset, MPI)
+                    del data   # before the next field is read
         comm.barrier()
         if comm.rank == 0:
             publish(tmp, path)
