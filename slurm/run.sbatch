@@ -236,7 +236,9 @@ on_usr1() {
         sleep "$STOP_FILE_GRACE" &
         nap=$!
         wait "$nap"
-        if kill -0 "$run_pid" 2>/dev/null && [[ ! -e $OUT/stop ]]; then
+        # (no run_pid: the signal came before the launch, and the run has yet to start)
+        if { [[ -z $run_pid ]] || kill -0 "$run_pid" 2>/dev/null; } && [[ ! -e $OUT/stop ]]
+        then
             say "the run is still going ${STOP_FILE_GRACE} s after SIGUSR1: writing $OUT/stop"
             echo "$STOP_MARK" >"$OUT/stop"
         fi
