@@ -179,16 +179,13 @@ class Solver:
 
     def in_period(self, x):
         """``x`` with the positions past a periodic end (possible between the builds of a
-        list with a Verlet skin) brought back into the period; a copy if any moved."""
-        period = self.period
+        list with a Verlet skin) brought back into the period, by the build's own wrap;
+        a copy on periodic axes."""
         if not self.plan.periodic:
             return x
-        s = x - self.lower
-        outside = (period > 0) & ((s < 0) | (s >= period))
-        if not outside.any():
-            return x
-        inside = self.lower + np.mod(s, np.where(period > 0, period, 1.0))
-        return np.where(outside, np.where(inside >= self.lower + period, self.lower, inside), x)
+        inside = np.array(x, dtype=np.float64)
+        wrap_positions(np.arange(len(inside)), inside, self.lower, self.period, None)
+        return inside
 
     def density_rate(self, state):
         """The density stages alone, on the current cell list and particle order.
