@@ -169,6 +169,16 @@ def test_an_unknown_launcher_is_refused(tmp_path):
     assert status == 2 and "LAUNCHER must be srun or mpiexec" in stderr
 
 
+@pytest.mark.parametrize("grace", ["soon", "-5", "1.5", ""])
+def test_a_stop_file_grace_that_is_not_whole_seconds_is_refused(tmp_path, grace):
+    status, _, stderr = dry(RUN, tmp_path, STOP_FILE_GRACE=grace)
+    if grace == "":       # unset: the default, 60
+        assert status == 0, stderr
+    else:
+        assert status == 2 and f"STOP_FILE_GRACE must be a whole number of seconds, " \
+            f"not '{grace}'" in stderr
+
+
 # --- run.sbatch: what follows the run ------------------------------------------------
 
 def resubmit_line(**export):
